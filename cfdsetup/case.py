@@ -211,7 +211,8 @@ def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
                                          "cells_wanted": (None if g.part in bodies else cfg.mesh.ground_gap_cells),
                                          "level_fixed": g.part in bodies}
                                 for g in ground_gaps(ctx.parts, cfg.mesh)},
-                 "report": "openfoam/csm_mesh_report.json (written by Allrun after meshing: layer coverage, checkMesh)"},
+                 "report": ("openfoam/csm_mesh_report.json (written by Allrun after meshing: layer coverage, checkMesh, "
+                            "layer_quality: strict where the relaxed pass left inverted cells and Allrun meshed again)")},
         "parts": {p.name: {"role": p.role, "matrix": [[float(x) for x in row] for row in ctx.pose.matrices[p.name]]}
                   for p in ctx.parts},
         "operations": [{"kind": o.kind, "cs": o.cs, "parts": list(o.parts), "axis": list(o.axis), "point": list(o.point),

@@ -111,13 +111,15 @@ def write_openfoam_case(out: Path, inputs: OpenFOAMInputs) -> list[Path]:
     ncell_est = 2_000_000
     if parts:
         put("system/surfaceFeatureExtractDict", render("openfoam", "surfaceFeatureExtractDict.j2", **base, parts=parts))
-        put("system/snappyHexMeshDict", render("openfoam", "snappyHexMeshDict.j2", **base, parts=parts, zones=zones, boxes=boxes,
-                                               layers=layers, location=location_in_mesh(sector),
-                                               part_layers=i.part_layers, cell_m=cell_m,
-                                               layer={"first_m": i.layer.first_m, "expansion": i.layer.expansion,
-                                                      "yplus_target": i.layer.yplus_target, "speed_m_s": speed_m_s,
-                                                      "final_fraction": i.layer_final_fraction},
-                                               max_local_cells=ncell_est, max_global_cells=20 * ncell_est))
+        snappy = dict(base, parts=parts, zones=zones, boxes=boxes, layers=layers, location=location_in_mesh(sector),
+                      part_layers=i.part_layers, cell_m=cell_m,
+                      layer={"first_m": i.layer.first_m, "expansion": i.layer.expansion,
+                             "yplus_target": i.layer.yplus_target, "speed_m_s": speed_m_s,
+                             "final_fraction": i.layer_final_fraction},
+                      max_local_cells=ncell_est, max_global_cells=20 * ncell_est)
+        put("system/snappyHexMeshDict", render("openfoam", "snappyHexMeshDict.j2", **snappy, strict=False))
+        if any(i.part_layers.values()):  # Allrun's retry when the relaxed layer stage leaves inverted cells
+            put("system/snappyHexMeshDict.strict", render("openfoam", "snappyHexMeshDict.j2", **snappy, strict=True))
     car = [p.name for p in walls] or ["ground"]  # an empty domain reports the force on the ground
     drag_dir = tuple(-x for x in pose.path_tangent)
     pitch_axis = pose.to_centre

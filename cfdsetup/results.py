@@ -374,6 +374,7 @@ def summarize(case_dir: Path, tail_fraction: float = 0.2, crit: ConvergenceCrite
     if rep is not None:
         out["layer_coverage_pct"] = rep.get("layer_coverage_pct")
         out["checkmesh_ok"] = rep.get("checkmesh_ok")
+        out["layer_quality"] = rep.get("layer_quality")
     yp = read_yplus(case_dir)
     if yp:
         out["yplus_average"] = {p: d["average"] for p, d in yp.items()}

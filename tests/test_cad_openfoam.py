@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -31,9 +32,7 @@ def test_team_car_meshes_with_per_part_levels(tmp_path) -> None:
     raw["mesh"] = {"preset": "coarse", "parts": {"front_wing": {"level": [4, 5]}}}
     out = write_case(prepare_case(CaseConfig.from_mapping(raw, CASES.resolve())), tmp_path / "case", previews=False)
     of = out / "openfoam"
-    subprocess.run(["cp", "-r", "0.orig", "0"], cwd=of, check=True)
-    for cmd in (["blockMesh"], ["surfaceFeatureExtract"], ["snappyHexMesh", "-overwrite"]):
-        _run(cmd, of)
+    _run(["./Allrun", "1", "mesh"], of)  # blockMesh, surfaceFeatureExtract, snappyHexMesh, checkMesh, mesh report
     boundary = (of / "constant" / "polyMesh" / "boundary").read_text()
     faces = {m.group(1): int(m.group(2)) for m in re.finditer(r"\n\s*(\w+)\s*\{[^}]*?nFaces\s+(\d+);", boundary)}
     for name in ("floor", "monocoque", "nose", "front_wing", "rear_wing", "side_pod_l", "side_pod_r",
@@ -42,3 +41,9 @@ def test_team_car_meshes_with_per_part_levels(tmp_path) -> None:
     log = (of / "constant" / "polyMesh" / "owner").read_text(errors="replace")
     cells = int(re.search(r"nCells:\s*(\d+)", log).group(1))
     assert 20_000 < cells < 300_000  # coarse: ~77k cells on this car (benchmarks/RESULTS.md)
+    # issue 14: the near-wall mesh a team car gets. With the relaxed layer stage this car's floor (24 mm above
+    # the ground) and front wing kept 6 wrongly oriented face pyramids (checkMesh failed, 97.9 % layers);
+    # Allrun's strict retry gives a clean mesh with layers on 94.8 % of the wall faces (2026-12-15)
+    rep = json.loads((of / "csm_mesh_report.json").read_text())
+    assert rep["checkmesh_ok"] is True, rep.get("checkmesh_failures")
+    assert rep["layer_coverage_pct"] >= 80.0 and not rep["warnings"], rep["warnings"]  # the issue's target

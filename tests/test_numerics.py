@@ -259,3 +259,80 @@ def test_mesh_presets_form_a_refining_family() -> None:
         assert all(r > 1.3 for r in ratios), (key, ratios)
     bg = [MESH_PRESETS[p]["background_cell_m"] / 2 ** MESH_PRESETS[p]["near_level"] for p in order]
     assert bg == sorted(bg, reverse=True) and len(set(bg)) == 4
+
+
+CHECK_INVERTED = ("    cells:            194217\n ***Error in face pyramids: 6 faces are incorrectly oriented.\n\n"
+                  "Failed 1 mesh checks.\n")
+
+
+def _fake_openfoam(bin_dir, first_check: str) -> None:
+    """blockMesh/surfaceFeatureExtract/snappyHexMesh/checkMesh stand-ins that record their calls."""
+    bin_dir.mkdir()
+    rec = 'echo "$(basename "$0") $*" >> "$CSM_FAKE_CALLS"\n'
+    for name in ("blockMesh", "surfaceFeatureExtract"):
+        (bin_dir / name).write_text("#!/bin/sh\n" + rec + "mkdir -p constant/polyMesh\n")
+    (bin_dir / "snappyHexMesh").write_text("#!/bin/sh\n" + rec + f"cat <<'X'\n{SNAPPY_LOG}X\n")
+    # the first checkMesh answers first_check, later ones a clean mesh
+    (bin_dir / "checkMesh").write_text(
+        "#!/bin/sh\n" + rec + 'if [ -f "$CSM_FAKE_CALLS.checked" ]; then cat <<\'X\'\n' + CHECK_OK + "X\nexit 0\nfi\n"
+        'touch "$CSM_FAKE_CALLS.checked"\ncat <<\'X\'\n' + first_check + "X\n"
+        + ("exit 1\n" if "Failed" in first_check else "exit 0\n"))
+    for f in bin_dir.iterdir():
+        f.chmod(0o755)
+
+
+@pytest.fixture(scope="module")
+def demo_openfoam_case(tmp_path_factory):
+    """The demo car's coarse skidpad, OpenFOAM only, written once for the Allrun tests."""
+    import yaml
+
+    from cfdsetup.case import prepare_case, write_case
+    from cfdsetup.config import CaseConfig
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": "coarse"}, "solvers": ["openfoam"]}
+    out = tmp_path_factory.mktemp("allrun") / "case"
+    return write_case(prepare_case(CaseConfig.from_mapping(raw, CASES.resolve())), out, previews=False) / "openfoam"
+
+
+@pytest.mark.parametrize("first_check, retried", [(CHECK_INVERTED, True), (CHECK_BAD, False), (CHECK_OK, False)])
+def test_allrun_meshes_again_with_strict_layer_quality_after_inverted_cells(tmp_path, demo_openfoam_case, first_check,
+                                                                            retried) -> None:
+    # issue 14 on a team car (tests/cad_car.py, coarse): the relaxed layer stage (minTetQuality -1e30) left
+    # 6 wrongly oriented face pyramids under the floor and the front wing; Allrun then meshes again with
+    # system/snappyHexMeshDict.strict and the report says so. A skewness failure alone is not retried
+    # (strict tet quality does not address it); a clean mesh is not meshed twice.
+    import os
+    import shutil
+
+    of = tmp_path / "openfoam"
+    shutil.copytree(demo_openfoam_case, of, symlinks=True)
+    relaxed = (of / "system" / "snappyHexMeshDict").read_text()
+    strict = (of / "system" / "snappyHexMeshDict.strict").read_text()
+    assert "relaxed { maxNonOrtho 75; minTetQuality -1e30; }" in relaxed
+    assert "relaxed { maxNonOrtho 75; }" in strict and "-1e30" not in strict.replace("// minTetQuality -1e30", "")
+    assert relaxed.replace("-1e30", "") != strict  # otherwise the same dictionary
+    _fake_openfoam(tmp_path / "bin", first_check)
+    calls = tmp_path / "calls"
+    env = dict(os.environ, PATH=f"{tmp_path / 'bin'}:{os.environ['PATH']}", CSM_FAKE_CALLS=str(calls),
+               PYTHON=sys.executable, WM_PROJECT_DIR="/nonexistent")
+    r = subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    snappy_calls = [c for c in calls.read_text().splitlines() if c.startswith("snappyHexMesh")]
+    rep = json.loads((of / "csm_mesh_report.json").read_text())
+    if retried:
+        assert snappy_calls == ["snappyHexMesh -overwrite", "snappyHexMesh -overwrite -dict system/snappyHexMeshDict.strict"]
+        assert rep["layer_quality"] == "strict" and rep["checkmesh_ok"] is True
+        assert rep["relaxed_pass_failures"] == ["***Error in face pyramids: 6 faces are incorrectly oriented."]
+        assert "meshing again with strict layer quality" in r.stderr
+        assert (of / "log.checkMesh.relaxed").is_file() and (of / "log.snappyHexMesh.relaxed").is_file()
+    else:
+        assert snappy_calls == ["snappyHexMesh -overwrite"] and rep["layer_quality"] == "relaxed"
+        assert rep["checkmesh_ok"] is (first_check is CHECK_OK)
+    # a rerun starts from a clean slate: a stale relaxed log does not make the next report say "strict"
+    (of / "log.checkMesh.relaxed").write_text(CHECK_INVERTED)
+    calls.unlink()
+    (tmp_path / "calls.checked").touch()  # every checkMesh now answers OK
+    subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env, capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads((of / "csm_mesh_report.json").read_text())["layer_quality"] == "relaxed"
