@@ -109,12 +109,28 @@ def build_and_run(out: Path, preset: str, labels: Sequence[str] | None = None, n
             except BaseException:
                 cancel.set()  # end the other running cases too, then re-raise
                 raise
+    return _results(cases)
+
+
+def _results(cases: dict[str, Path]) -> dict[str, dict[str, Any]]:
     res: dict[str, dict[str, Any]] = {}
     for label, case in cases.items():
         st = json.loads((case / "openfoam" / "csm_status.json").read_text())
         sm = summarize(case / "openfoam") if st["status"] == "done" else {}
         res[label] = {"status": st["status"], "seconds": st["seconds"], "cells": _cells(case / "openfoam"), **sm}
     return res
+
+
+def existing_results(out: Path, preset: str, labels: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """The summaries of the validation cases of *preset* already run under *out* (nothing is written or run).
+
+    Cases are taken in :data:`CASES` order; one without a ``csm_status.json`` (never run) is left out, so a
+    study run in parts (coarse in CI, medium and default by hand, with their own iteration counts) is
+    reported together: ``python -m cfdsetup.validation -o OUT --report-only``.
+    """
+    cases = {label: out / preset / label for label, *_ in CASES if (not labels or label in labels)
+             and (out / preset / label / "openfoam" / "csm_status.json").is_file()}
+    return _results(cases)
 
 
 def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | None) -> dict[str, Any]:
@@ -296,7 +312,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
                "| case | quantity | " + " | ".join(MESH_LEVELS) + " | p | extrapolated | GCI fine % |",
                "|---|---|" + "---|" * len(MESH_LEVELS) + "---|---|---|"]
         for lb, pr in study:
-            for k in ("cla_m2", "cda_m2"):
+            for k in BAND_KEYS:
                 vals = [f"{pr[m][k]:.4f} ({pr[m]['cells']})" if m in pr else "-" for m in MESH_LEVELS]
                 levels = [m for m in reversed(MESH_LEVELS) if m in pr][:3]  # fine first
                 g = gci([pr[m][k] for m in levels], [pr[m]["cells"] for m in levels]) if len(levels) == 3 else None
@@ -316,10 +332,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per case")
     ap.add_argument("--jobs", type=int, default=1, help="cases run at the same time (serial cases: one per core)")
     ap.add_argument("--iterations", type=int, help="override openfoam.iterations (finer meshes need more)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="write the report from the cases already run under OUTPUT (every preset found, or --preset); "
+                         "writes and runs nothing")
     a = ap.parse_args(argv)
     out = Path(a.output)
-    out.mkdir(parents=True, exist_ok=True)
-    results = {pr: build_and_run(out, pr, a.case, a.np, a.iterations, a.jobs) for pr in (a.preset or ["coarse"])}
+    if a.report_only:
+        presets = a.preset or [m for m in MESH_LEVELS if (out / m).is_dir()]
+        results = {pr: r for pr in presets if (r := existing_results(out, pr, a.case))}
+        if not results:
+            raise SystemExit(f"csm validation: no validation cases run under {out} (presets {', '.join(presets) or 'none'})")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        results = {pr: build_and_run(out, pr, a.case, a.np, a.iterations, a.jobs) for pr in (a.preset or ["coarse"])}
     (out / "results.json").write_text(json.dumps(results, indent=2, default=str) + "\n")
     rep = write_report(out, results)
     for pr in results:

@@ -69,3 +69,38 @@ def test_fine_level_is_a_buildable_slurm_sweep(tmp_path) -> None:
     rep = build_sweep(spec, tmp_path)
     assert len(rep.built) == 4  # two turns and their straight twins
     assert (tmp_path / "submit_slurm.sh").is_file()
+
+
+def test_report_only_gathers_the_levels_run_apart_and_runs_nothing(tmp_path, monkeypatch) -> None:
+    # the mesh study runs in parts (coarse in CI, medium and default by hand with their own iteration
+    # counts); --report-only reports what is there and writes/runs no case
+    import json
+
+    from matplotlib.figure import Figure
+
+    import cfdsetup.validation as v
+
+    values = {"coarse": (1.20, 0.95, 120_000), "medium": (1.50, 0.97, 400_000), "default": (1.60, 0.98, 760_000)}
+    for preset in values:
+        of = tmp_path / preset / "skidpad_srf" / "openfoam"
+        of.mkdir(parents=True)
+        (of / "csm_status.json").write_text(json.dumps({"status": "done", "seconds": 10.0}))
+    (tmp_path / "medium" / "straight11").mkdir()  # never run: no status, left out
+
+    def fake_summarize(case):
+        cla, cda, cells = values[case.parent.parent.name]
+        return {k: val for k, val in _case(cla, cda, 0.001, cells).items() if k not in ("status", "cells", "seconds")}
+
+    monkeypatch.setattr(v, "summarize", fake_summarize)
+    monkeypatch.setattr(v, "_cells", lambda case: values[case.parent.parent.name][2])
+    monkeypatch.setattr(v, "history_figure", lambda *a, **k: Figure())
+    monkeypatch.setattr(v, "residual_figure", lambda *a, **k: Figure())
+    monkeypatch.setattr(v, "build_and_run", lambda *a, **k: pytest.fail("--report-only must not run cases"))
+    assert v.main(["-o", str(tmp_path), "--report-only"]) == 0
+    text = (tmp_path / "validation.md").read_text()
+    assert "| medium | skidpad_srf |" in text and "straight11" not in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| skidpad_srf | cla_m2 |"))
+    g = gci([1.60, 1.50, 1.20], [760_000, 400_000, 120_000])
+    assert g is not None and f"{100 * g['gci_fine']:.2f} |" in row  # monotone: the GCI is reported
+    with pytest.raises(SystemExit, match="no validation cases"):
+        v.main(["-o", str(tmp_path / "empty"), "--report-only"])
