@@ -12,7 +12,7 @@ import json
 import logging
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +31,11 @@ from .openfoam import NU_AIR_M2_S, OpenFOAMInputs, write_openfoam_case
 from .porous import FanZone, RadiatorZone, check_zone_placement, fan_zone, foam_fan, foam_radiator, radiator_zone
 from .pose import compute_pose
 from .summary import summary_text
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from vehdyn.steady import SteadyState
+
+    from .pose import Pose
 
 log = logging.getLogger(__name__)
 WHEEL_WIDTH_DEFAULT_M = 0.19
@@ -59,12 +64,15 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     rhf = g.ride_height_front_m if g.ride_height_declared[0] else dfr
     rhr = g.ride_height_rear_m if g.ride_height_declared[1] else drr
     roles = {n: r for n, (r, _) in design.items()}
-    pose = compute_pose(veh, st, roles, ride_height_front_m=rhf, ride_height_rear_m=rhr,
-                        design_ride_height_front_m=dfr, design_ride_height_rear_m=drr,
-                        roll_centre_height_m=g.roll_centre_height_m, straight=cfg.straight, speed_m_s=v,
-                        extra_yaw_rad=extra_yaw_rad, extra_roll_rad=extra_roll_rad, extra_steer_rad=extra_steer_rad,
-                        wheels=cadg.wheels if cadg is not None else None, wheel_width_m=WHEEL_WIDTH_DEFAULT_M,
-                        twin_direction_sign=1 if op.direction == "left" else -1)
+    def pose_of(steady: SteadyState | None, straight: bool) -> Pose:
+        return compute_pose(veh, steady, roles, ride_height_front_m=rhf, ride_height_rear_m=rhr,
+                            design_ride_height_front_m=dfr, design_ride_height_rear_m=drr,
+                            roll_centre_height_m=g.roll_centre_height_m, straight=straight, speed_m_s=v,
+                            extra_yaw_rad=extra_yaw_rad, extra_roll_rad=extra_roll_rad, extra_steer_rad=extra_steer_rad,
+                            wheels=cadg.wheels if cadg is not None else None, wheel_width_m=WHEEL_WIDTH_DEFAULT_M,
+                            twin_direction_sign=1 if op.direction == "left" else -1)
+
+    pose = pose_of(st, cfg.straight)
     part_levels = {n: (lo, hi) for n, lo, hi in cfg.mesh.part_levels}
     unknown = sorted(set(part_levels) - set(design))
     if unknown:
@@ -84,8 +92,20 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
         lo_lv, hi_lv = part_levels.get(name, (level, level))
         posed.append(PartMesh(name, role, pm, hi_lv, mesh.feature_level, lo_lv if lo_lv != hi_lv else None))
     radiators, fans = _cooling_zones(cfg, posed, pose.heading)
+    # a straight twin's ground-gap boxes get at least its turn's levels: the turn's roll lowers the front
+    # wing (demo car, skidpad: 22.9 mm against the twin's 35 mm), which asks one level more; without this
+    # the twin's wing had the coarser gap mesh and the comparison mixed mesh with flow
+    floor_levels = {}
+    if cfg.straight and design:
+        turn = pose_of(op.solve(veh), False)
+        turn_parts = []
+        for p in posed:
+            tm = design[p.name][1].copy()
+            tm.apply_transform(turn.matrices[p.name])
+            turn_parts.append(PartMesh(p.name, p.role, tm, p.level, p.feature_level))
+        floor_levels = {gg.part: gg.level for gg in ground_gaps(turn_parts, mesh)}
     # the gap's cells: the part's surface level, or its ground-gap box where that is finer
-    gap_list = ground_gaps(posed, mesh)
+    gap_list = ground_gaps(posed, mesh, floor_levels)
     gaps = {g.part: g for g in gap_list}
 
     def gap_cell(p: PartMesh) -> tuple[float, str]:
@@ -136,7 +156,8 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     return CaseContext(cfg=cfg, steady=st, speed_m_s=v, radius_m=radius, omega_z_rad_s=pose.omega_z_rad_s,
                        design_parts=design, parts=posed, pose=pose, sector=sector, zones=zones, boxes=boxes,
                        car_length_m=car_len, car_width_m=car_w, car_height_m=car_h, q_pa=0.5 * rho * v * v,
-                       cad=cadg, clearances=clear, ride_height_m=(rhf, rhr), radiators=radiators, fans=fans)
+                       cad=cadg, clearances=clear, ride_height_m=(rhf, rhr), radiators=radiators, fans=fans,
+                       ground_gaps=tuple(gap_list))
 
 
 def _cooling_zones(cfg: CaseConfig, posed: list[PartMesh],
@@ -164,10 +185,12 @@ def _cooling_zones(cfg: CaseConfig, posed: list[PartMesh],
     return tuple(rads), tuple(fans)
 
 
-def ground_gaps(posed: list[PartMesh], mesh: MeshSpec) -> list[GroundGap]:
-    """Ground-gap refinement boxes for the posed parts (mesh.ground_gap_cells across each low part's gap)."""
+def ground_gaps(posed: list[PartMesh], mesh: MeshSpec, min_levels: dict[str, int] | None = None) -> list[GroundGap]:
+    """Ground-gap refinement boxes for the posed parts (mesh.ground_gap_cells across each low part's gap;
+    *min_levels*: a level per part the box does not go below, e.g. a straight twin's turn's)."""
     return ground_gap_boxes([(p.name, p.role, np.asarray(p.mesh.vertices, dtype=float)) for p in posed],
-                            mesh.background_cell_m, mesh.ground_gap_cells, body_level=mesh.underbody_gap_level)
+                            mesh.background_cell_m, mesh.ground_gap_cells, body_level=mesh.underbody_gap_level,
+                            min_levels=min_levels)
 
 
 def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
@@ -210,7 +233,7 @@ def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
                                          "cells_in_gap": g.cells_in_gap,
                                          "cells_wanted": (None if g.part in bodies else cfg.mesh.ground_gap_cells),
                                          "level_fixed": g.part in bodies}
-                                for g in ground_gaps(ctx.parts, cfg.mesh)},
+                                for g in ctx.ground_gaps},
                  "report": ("openfoam/csm_mesh_report.json (written by Allrun after meshing: layer coverage, checkMesh, "
                             "layer_quality: strict where the relaxed pass left inverted cells and Allrun meshed again)")},
         "parts": {p.name: {"role": p.role, "matrix": [[float(x) for x in row] for row in ctx.pose.matrices[p.name]]}
@@ -262,7 +285,7 @@ def write_case(ctx: CaseContext, out: Path, *, force: bool = False, previews: bo
                 turbulence_intensity=of.turbulence_intensity, turbulent_viscosity_ratio=of.turbulent_viscosity_ratio,
                 wheel_width_m=WHEEL_WIDTH_DEFAULT_M,  # per wheel: pose.wheels[].width_m (measured from the CAD)
                 layer=case_layers(ctx), part_layers={n: ls.n_layers for n, ls in case_part_layers(ctx).items()},
-                layer_final_fraction=cfg.mesh.layer_final_thickness, ground_gaps=tuple(ground_gaps(ctx.parts, cfg.mesh)),
+                layer_final_fraction=cfg.mesh.layer_final_thickness, ground_gaps=ctx.ground_gaps,
                 design_parts=({n: m for n, (_, m) in ctx.design_parts.items()} if of.geometry == "transform" else None),
                 radiators=tuple(foam_radiator(r.name, r.axes, r.coefficients) for r in ctx.radiators),
                 fans=tuple(foam_fan(f.name, f.axes, f.curve, cfg.vehicle.aero.air_density_kg_m3,

@@ -15,7 +15,7 @@ import trimesh
 from vehdyn.steady import SteadyState
 
 from .config import CaseConfig
-from .domain import Sector, WakeZone
+from .domain import GroundGap, Sector, WakeZone
 from .pose import Pose
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -60,3 +60,4 @@ class CaseContext:
     ride_height_m: tuple[float, float] = (0.0, 0.0)  #: (front, rear) ride heights the car is posed at [m]
     radiators: tuple[RadiatorZone, ...] = ()  #: posed radiator cores (role: radiator, or the demo car's)
     fans: tuple[FanZone, ...] = ()  #: posed fan discs (role: fan)
+    ground_gaps: tuple[GroundGap, ...] = ()  #: ground-gap refinement boxes (a straight twin's: its turn's levels at least)

@@ -308,7 +308,8 @@ class GroundGap:
 
 
 def ground_gap_boxes(parts: list[tuple[str, str, NDArray[np.float64]]], background_cell_m: float, min_cells: int,
-                     max_gap_m: float = 0.1, max_level: int = 8, body_level: int = 0) -> list[GroundGap]:
+                     max_gap_m: float = 0.1, max_level: int = 8, body_level: int = 0,
+                     min_levels: dict[str, int] | None = None) -> list[GroundGap]:
     """Refinement boxes that put at least *min_cells* cells into the gap under every low aero part (front wing),
     and a box at *body_level* under a low body part (the undertray; 0: none).
 
@@ -329,6 +330,8 @@ def ground_gap_boxes(parts: list[tuple[str, str, NDArray[np.float64]]], backgrou
         level, not a cell count: the floor is large (a count of 1 under the rolled coarse skidpad's 24 mm
         floor meant level 5, +72k cells and a failed checkMesh), and a fixed level gives a straight twin
         (35 mm, no roll) the same underbody mesh as its turn.
+    min_levels : dict, optional
+        {part: level} the box's level does not go below (a straight twin gets its turn's levels).
     Notes
     -----
     The box covers the part's footprint where it is within one gap height of its lowest point
@@ -349,7 +352,7 @@ def ground_gap_boxes(parts: list[tuple[str, str, NDArray[np.float64]]], backgrou
         lo, hi = low[:, :2].min(axis=0) - zmin, low[:, :2].max(axis=0) + zmin
         level = (max(0, math.ceil(math.log2(background_cell_m * cells / zmin) - 1e-12)) if cells > 0
                  else body_level)
-        level = min(level, max_level)
+        level = min(max(level, (min_levels or {}).get(name, 0)), max_level)
         cell = background_cell_m / 2**level
         box = {"name": f"box_gap_{name}", "min": (float(lo[0]), float(lo[1]), -0.05),
                "max": (float(hi[0]), float(hi[1]), zmin), "level": level}

@@ -220,6 +220,13 @@ def test_straight_twin_shares_the_turns_sign_and_lengths(direction, centre_x) ->
     # a side force toward the centre reads positive in both (results.coefficients' turn sense)
     head = np.array(twin.pose.heading)
     assert float(np.cross(head, twin.pose.to_centre)[2]) * (1 if direction == "left" else -1) > 0
+    # and the turn's ground-gap refinement: the rolled turn's front wing is 22.9 mm up (level 6 at coarse for
+    # 2 cells), the twin's 35 mm (level 5 on its own); the twin's box keeps its own height but the turn's level
+    tg = {g.part: g for g in turn.ground_gaps}
+    wg = {g.part: g for g in twin.ground_gaps}
+    assert tg["front_wing"].level == 6 and wg["front_wing"].gap_m > tg["front_wing"].gap_m + 0.01
+    assert {p: g.level for p, g in wg.items()} == {p: g.level for p, g in tg.items()}
+    assert twin.boxes[-1]["name"] == "box_gap_front_wing" and twin.boxes[-1]["level"] == 6
 
 
 def test_clearance_counts_the_ground_gap_box_cells() -> None:
