@@ -132,7 +132,7 @@ MESH_PRESETS: dict[str, dict[str, Any]] = {
     "default": dict(background_cell_m=0.32, body_level=4, aero_level=5, wheel_level=4, wake_levels=(3, 2, 1),
                     near_level=3, layers=3, feature_level=4, ground_gap_cells=3, underbody_gap_level=5),
     "fine": dict(background_cell_m=0.25, body_level=5, aero_level=6, wheel_level=5, wake_levels=(4, 3, 2),
-                 near_level=4, layers=5, feature_level=5, ground_gap_cells=5, underbody_gap_level=6),
+                 near_level=4, layers=1, feature_level=5, ground_gap_cells=5, underbody_gap_level=6),
 }
 
 

@@ -268,6 +268,28 @@ def test_mesh_presets_form_a_refining_family() -> None:
     assert bg == sorted(bg, reverse=True) and len(set(bg)) == 4
 
 
+
+@pytest.mark.parametrize("preset", ["coarse", "medium", "default", "fine"])
+def test_no_preset_asks_for_a_stack_whose_last_layer_swamps_the_surface_cell(preset) -> None:
+    # the per-part count (numerics.layer_count) aims the outermost layer at 0.3 of the part's surface cell;
+    # the preset's minimum count must not override that into a stack whose last layer is more than half a
+    # cell (fine asked for 5 layers, last 6.6 mm over 3.9 mm cells, until 2026-12-15). A single layer is
+    # exempt: its thickness is the y+ 40 first layer, fixed by the flow.
+    import yaml
+
+    from cfdsetup.case import prepare_case
+    from cfdsetup.config import CaseConfig
+    from cfdsetup.numerics import case_part_layers
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": preset}}
+    ctx = prepare_case(CaseConfig.from_mapping(raw, CASES.resolve()))
+    levels = {p.name: p.level for p in ctx.parts}
+    for name, ls in case_part_layers(ctx).items():
+        cell = ctx.cfg.mesh.background_cell_m / 2 ** levels[name]
+        assert ls.n_layers == 1 or ls.final_m <= 0.5 * cell, (preset, name, ls.n_layers, ls.final_m, cell)
+
 CHECK_INVERTED = ("    cells:            194217\n ***Error in face pyramids: 6 faces are incorrectly oriented.\n\n"
                   "Failed 1 mesh checks.\n")
 
