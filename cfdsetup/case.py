@@ -52,11 +52,9 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
         v = op.speed_m_s if op.speed_m_s is not None else math.sqrt(float(op.lateral_accel_g or 0.0) * GRAVITY_M_S2 * op.radius_m)
         radius = 0.0
     else:
-        st = op.solve(veh)
+        st = op.solve(veh)  # logs its own warnings (saturation, lifted wheels); logging them here printed each twice
         v = float(st["speed_m_s"])
         radius = op.radius_m
-        for w in st.warnings:
-            log.warning(w)
     cadg = None if g.empty else prepare_geometry(g, veh)
     design = cadg.parts if cadg is not None else {}
     dfr, drr = cadg.design_ride_height_m if cadg is not None else (g.design_ride_height_front_m, g.design_ride_height_rear_m)
@@ -97,7 +95,13 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     # the twin's wing had the coarser gap mesh and the comparison mixed mesh with flow
     floor_levels = {}
     if cfg.straight and design:
-        turn = pose_of(op.solve(veh), False)
+        steady_log = logging.getLogger("vehdyn.steady")
+        was_disabled, steady_log.disabled = steady_log.disabled, True  # the turn's warnings are not the twin's
+        try:
+            turn_state = op.solve(veh)
+        finally:
+            steady_log.disabled = was_disabled
+        turn = pose_of(turn_state, False)
         turn_parts = []
         for p in posed:
             tm = design[p.name][1].copy()

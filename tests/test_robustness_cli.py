@@ -257,7 +257,12 @@ def test_both_axles_saturated_case_is_warned(tmp_path: Path, capsys) -> None:
     p = case_yaml(tmp_path, speed_m_s=12.0)  # 1.81 G on the skidpad: above both axles' capacity, under the cap
     assert main(["case", str(p), "-o", str(tmp_path / "o"), "--solver", "openfoam", "--no-preview",
                  "--preset", "coarse"]) == 0
-    assert "both axles saturate" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.count("both axles saturate") == 1, err  # once (prepare_case logged the solver's warnings again)
+    # its straight twin poses no turn: the turn it borrows gap levels from is solved without its warnings
+    assert main(["case", str(p), "-o", str(tmp_path / "t"), "--solver", "openfoam", "--no-preview",
+                 "--preset", "coarse", "--straight"]) == 0
+    assert "saturate" not in capsys.readouterr().err
 
 
 def test_folder_appearing_while_csm_case_writes_is_kept(tmp_path: Path, capsys, monkeypatch) -> None:
