@@ -47,7 +47,7 @@ COEFFICIENTS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "cop_from_f
 #: coefficients with an iteration uncertainty (``*_unc``) from the verdict
 UNC_KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front")
 AEROMAP_COLUMNS = (
-    "name", "kind", "run_status", "converged", "diverged", "iterations", "tail_iterations",
+    "name", "kind", "run_status", "converged", "statistically_steady", "diverged", "iterations", "tail_iterations",
     "direction", "radius_m", "curvature_1_m", "speed_m_s", "lateral_accel_g", "yaw_rate_rad_s",
     "ride_height_front_m", "ride_height_rear_m", "sideslip_rad", "roll_rad", "steer_inner_rad", "steer_outer_rad",
     "extra_yaw_rad", "extra_roll_rad", "extra_steer_rad",
@@ -92,7 +92,8 @@ def _row(r: Mapping[str, str], sm: Mapping[str, Any], status: str) -> dict[str, 
     radius = math.nan if straight else float(sm["radius_m"])
     out: dict[str, Any] = {
         "name": r["name"], "kind": r["kind"], "run_status": status, "converged": bool(sm["converged"]),
-        "diverged": bool(sm["diverged"]), "iterations": int(sm["iterations"]), "tail_iterations": int(sm["tail_iterations"]),
+        "statistically_steady": bool(sm.get("statistically_steady", False)), "diverged": bool(sm["diverged"]),
+        "iterations": int(sm["iterations"]), "tail_iterations": int(sm["tail_iterations"]),
         "direction": r["direction"] or None, "radius_m": radius, "curvature_1_m": 0.0 if straight else 1.0 / radius,
         "speed_m_s": float(sm["speed_m_s"]),
         "lateral_accel_g": 0.0 if straight else _f(r["op_lateral_accel_g"]),
@@ -222,8 +223,9 @@ def read_aeromap_table(path: str | Path) -> pd.DataFrame:
     if not p.is_file():
         raise DataError(f"{p}: no aeromap.csv (csm collect DIR writes it)")
     df = pd.read_csv(p)
-    for k in ("converged", "diverged"):
-        df[k] = df[k].astype(str).str.lower() == "true"
+    for k in ("converged", "statistically_steady", "diverged"):
+        if k in df:  # statistically_steady: aeromaps collected before 2026-12-15 lack it
+            df[k] = df[k].astype(str).str.lower() == "true"
     return df
 
 

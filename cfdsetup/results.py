@@ -191,10 +191,18 @@ class Verdict:
     half_range: dict[str, float]  #: (max - min)/2 over the tail
     drift: dict[str, float]  #: fitted change over the slope window (signed, same unit as the quantity)
     uncertainty: dict[str, float]  #: iteration uncertainty of the tail mean (see :func:`verdict`)
+    #: no drift, enough finite iterations, only the band failed: a steady RANS that oscillates about a
+    #: stationary mean (finer meshes: shedding wheels); its tail mean is usable with ``uncertainty``
+    statistically_steady: bool = False
 
     @property
     def text(self) -> str:
-        return "converged" if self.converged else "not converged: " + "; ".join(self.reasons)
+        if self.converged:
+            return "converged"
+        if self.statistically_steady:
+            return ("not converged, but statistically steady (no drift; the mean is stationary, the iterations "
+                    "oscillate: use the tail mean with its uncertainty): " + "; ".join(self.reasons))
+        return "not converged: " + "; ".join(self.reasons)
 
 
 def verdict(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None = None,
@@ -231,6 +239,7 @@ def verdict(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None
     k = min(n, max(crit.min_tail, int(math.ceil(crit.tail_fraction * n))))
     w = min(n, max(crit.min_window, int(math.ceil(crit.window_fraction * n))))
     reasons: list[str] = []
+    band_only = True  # every reason so far is a band excursion (see Verdict.statistically_steady)
     diverged = False
     if force_n is not None and len(force_n):
         if not np.all(np.isfinite(force_n)):
@@ -239,7 +248,10 @@ def verdict(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None
         elif float(np.abs(force_n).max()) > 1e6:
             diverged = True
             reasons.append("|F| > 1e6 N: the solve diverged")
+    if diverged:
+        band_only = False
     if n < crit.min_iterations:
+        band_only = False
         reasons.append(f"{n} iteration(s), fewer than the {crit.min_iterations} a verdict needs")
     stats: dict[str, dict[str, float]] = {x: {} for x in ("mean", "std", "half_range", "drift", "uncertainty")}
     partner = dict(crit.scale_with)
@@ -252,6 +264,7 @@ def verdict(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None
                 d[key] = math.nan
             if n and not diverged:
                 reasons.append(f"{key} not finite over the tail")
+            band_only = False
             continue
         mean = float(np.mean(tail))
         hr = 0.5 * float(np.ptp(tail))
@@ -274,9 +287,11 @@ def verdict(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None
             reasons.append(f"{key} leaves the ±{100 * crit.band:g} % band over the last {k} iterations "
                            f"(max deviation {100 * dev / scale:.2f} %)")
         if not math.isfinite(slope) or abs(slope) * len(win) > crit.drift * scale:
+            band_only = False
             reasons.append(f"{key} drifts {100 * slope * len(win) / scale:+.2f} % over the last {len(win)} iterations "
                            f"(limit {100 * crit.drift:g} %)")
-    return Verdict(converged=not reasons, diverged=diverged, reasons=tuple(reasons), tail=k, window=w, **stats)
+    return Verdict(converged=not reasons, diverged=diverged, reasons=tuple(reasons), tail=k, window=w, **stats,
+                   statistically_steady=band_only and n > 0)
 
 
 def iterations_to_converge(co: dict[str, NDArray[np.float64]], crit: ConvergenceCriteria | None = None,
@@ -335,7 +350,8 @@ def summarize(case_dir: Path, tail_fraction: float = 0.2, crit: ConvergenceCrite
 
     Keys: every coefficient of :func:`coefficients` (tail mean; nan when the tail holds non-finite
     values) with ``_std`` (tail standard deviation); for the watched quantities also ``_unc`` (the
-    iteration uncertainty of the mean, :func:`verdict`) and ``_drift``; ``converged``, ``diverged``,
+    iteration uncertainty of the mean, :func:`verdict`) and ``_drift``; ``converged``,
+    ``statistically_steady`` (no drift, only the band fails: the tail mean is usable), ``diverged``,
     ``verdict`` (text with the reasons); ``iterations``, ``tail_iterations``; the mesh report
     (``layer_coverage_pct``, ``checkmesh_ok``) and wall y+ averages when the case has them.
     """
@@ -365,6 +381,7 @@ def summarize(case_dir: Path, tail_fraction: float = 0.2, crit: ConvergenceCrite
         out[key + "_unc"] = v.uncertainty[key]
         out[key + "_drift"] = v.drift[key]
     out["converged"] = v.converged
+    out["statistically_steady"] = v.statistically_steady
     out["diverged"] = v.diverged
     out["verdict"] = v.text
     out["straight"] = bool(man["straight"])

@@ -260,12 +260,20 @@ def residual_figure(case: Path, title: str) -> Figure:
     return fig
 
 
+def _verdict_word(r: dict[str, Any]) -> str:
+    if r.get("converged"):
+        return "converged"
+    if r.get("statistically_steady"):
+        return "steady mean (oscillates beyond the band, no drift)"
+    return "not converged" if r.get("converged") is False else "-"
+
+
 def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Path:
     rows = []
     for preset, res in results.items():
         for label, r in res.items():
             rows.append({"preset": preset, "case": label, **{k: r.get(k) for k in ("status", "cells", "seconds", "iterations",
-                                                                                 "converged") + KEYS},
+                                                                                 "converged", "statistically_steady") + KEYS},
                          **{f"{k}_unc": r.get(f"{k}_unc") for k in BAND_KEYS}, "layer_coverage_pct": r.get("layer_coverage_pct"),
                          "checkmesh_ok": r.get("checkmesh_ok")})
     with (out / "summary.csv").open("w", newline="") as fh:
@@ -273,7 +281,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
         w.writeheader()
         w.writerows(rows)
     md = ["| preset | case | cells | layers % | checkMesh | run s | CLA m² | CDA m² | side area m² | balance front | "
-          "yaw moment N·m | converged |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "yaw moment N·m | verdict |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def f(v: Any, fmt: str) -> str:
         return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "-"
@@ -284,7 +292,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
                   f"{'OK' if r['checkmesh_ok'] else ('FAILED' if r['checkmesh_ok'] is False else '-')} | {f(r['seconds'], '.0f')} | "
                   f"{f(r['cla_m2'], '.4f')} ± {unc['cla_m2']} | {f(r['cda_m2'], '.4f')} ± {unc['cda_m2']} | "
                   f"{f(r['side_area_m2'], '.4f')} ± {unc['side_area_m2']} | {f(r['balance_front'], '.3f')} ± {unc['balance_front']} | "
-                  f"{f(r['yaw_moment_nm'], '.2f')} | {r['converged']} |")
+                  f"{f(r['yaw_moment_nm'], '.2f')} | {_verdict_word(r)} |")
     md += ["", "Differences with their noise band (mesh placement: half-cell shift; iteration: tail uncertainty; "
            "root sum of squares). 'resolved': |Δ| above the band.", "",
            "| preset | comparison | ΔCLA % (band) | ΔCDA % (band) | Δside area m² (band) | Δbalance points (band) |",

@@ -71,6 +71,7 @@ def test_steady_history_converges_with_exact_means(tmp_path) -> None:
     f, m = forces(cla)
     sm = summarize(write_case(tmp_path, f, m))
     assert sm["converged"] and not sm["diverged"] and sm["verdict"] == "converged"
+    assert sm["statistically_steady"]  # a converged history is also statistically steady
     for k, v in (("cla_m2", CLA), ("cda_m2", CDA), ("side_area_m2", SIDE), ("balance_front", BAL)):
         assert sm[k] == pytest.approx(v, rel=1e-9), k
         assert sm[k + "_unc"] == pytest.approx(0.0, abs=1e-9 * v), k
@@ -131,6 +132,12 @@ def test_unconverged_histories_are_named(case, expect) -> None:
     v = verdict(co_of(cla))
     assert not v.converged
     assert any(expect in r for r in v.reasons), v.reasons
+    # only the oscillation about a stationary mean is statistically steady (its tail mean is usable)
+    assert v.statistically_steady is (case == "oscillation"), (case, v.reasons)
+    assert ("statistically steady" in v.text) is (case == "oscillation")
+    if case == "oscillation":
+        # carried as the half range; sampled every 0.3 rad a peak is missed by at most 1 - cos(0.15) = 1.1 %
+        assert v.uncertainty["cla_m2"] == pytest.approx(0.05 * CLA, rel=0.012)
     if case == "slow_drift":
         # the tail alone is inside the band: only the slope test sees it
         assert not any("band" in r for r in v.reasons)
@@ -158,7 +165,7 @@ def test_diverged_forces_never_converge(tmp_path, bad) -> None:
         # the other components keep their columns
         assert np.isnan(h.force_n[-1, 0]) and h.force_n[-1, 1] == pytest.approx(-CDA * Q_PA, rel=1e-9)
     sm = summarize(case)
-    assert sm["diverged"] and not sm["converged"]
+    assert sm["diverged"] and not sm["converged"] and not sm["statistically_steady"]
     assert "diverged" in sm["verdict"]
     if bad != "huge":
         assert math.isnan(sm["cla_m2"]) or bad == "nan_one_component"
