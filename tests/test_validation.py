@@ -10,6 +10,8 @@ half a cell (mesh-placement noise). Differences are judged against the band of
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import pytest
 
@@ -27,7 +29,9 @@ LABELS = ["r250", "straight20", "straight20_shift", "skidpad_srf", "straight11"]
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     require_openfoam()
-    out = tmp_path_factory.mktemp("validation")
+    # CSM_VALIDATION_OUT keeps the cases (to write docs/validation.md from the very runs CI made)
+    keep = os.environ.get("CSM_VALIDATION_OUT")
+    out = Path(keep) if keep else tmp_path_factory.mktemp("validation")
     # two serial cases at a time: the same numbers as one after another (serial OpenFOAM is deterministic), half the time
     return build_and_run(out, "coarse", LABELS, jobs=2)
 
