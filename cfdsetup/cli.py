@@ -202,7 +202,8 @@ def results_main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps(res, indent=2, sort_keys=True, default=float))
             return 0
         t = res["total"]
-        verdict = "DIVERGED" if t["diverged"] else ("converged" if t["converged"] else "NOT converged")
+        verdict = "DIVERGED" if t["diverged"] else ("converged" if t["converged"] else (
+            "NOT converged (statistically steady)" if t.get("statistically_steady") else "NOT converged"))
         kind = "straight line" if t["straight"] else f"R = {t['radius_m']:g} m"
         print(f"csm results: {res['case']} ({kind}, V = {t['speed_m_s']:.3f} m/s): {verdict} after {t['iterations']} "
               f"iterations (means over the last {t['tail_iterations']})")
@@ -211,6 +212,19 @@ def results_main(argv: Sequence[str] | None = None) -> int:
         for name, r in rows:
             print(f"  {name:<16}" + "".join(f"{r[k]:>11.4g}" for k, _ in RESULT_COLUMNS))
         print(f"  aero balance (front share of downforce) {t['balance_front']:.4f}, CL {t['cl']:.4f}, CD {t['cd']:.4f}")
+        print("  iteration uncertainty of the means: " + ", ".join(
+            f"{lab} ±{t[k + '_unc']:.3g}" for k, lab in (("cla_m2", "CLA"), ("cda_m2", "CDA"), ("side_area_m2", "CSA"),
+                                                        ("balance_front", "balance")) if k + "_unc" in t))
+        if not t["converged"]:
+            print(f"  verdict: {t['verdict']}")
+        if t.get("layer_coverage_pct") is not None or t.get("checkmesh_ok") is not None:
+            cov = t.get("layer_coverage_pct")
+            print(f"  mesh: prism layers on {'?' if cov is None else format(cov, '.1f')} % of the wall faces, checkMesh "
+                  f"{'OK' if t.get('checkmesh_ok') else 'FAILED'}"
+                  + (f", layer quality {t['layer_quality']}" if t.get("layer_quality") else ""))
+        if t.get("yplus_average"):
+            print("  y+ average (target 40, wall-function band 30-100): "
+                  + ", ".join(f"{n} {v:.0f}" for n, v in t["yplus_average"].items()))
         if res["radiators"]:
             print("  radiators (mean core velocity front to back; dp and force: Darcy-Forchheimer at that velocity; the "
                   "car's wall forces above exclude them)")

@@ -187,5 +187,27 @@ def test_csm_results_per_part(written, tmp_path, capsys) -> None:
     assert csm(["results", str(case / "openfoam")]) == 0  # the openfoam/ subfolder works too
     table = capsys.readouterr().out
     assert "converged after 200 iterations" in table and re.search(r"front_wing\s+" + f"{300.0 / q:.4g}", table)
+    uncs = re.search(r"iteration uncertainty of the means: CLA ±(\S+), CDA ±(\S+), CSA ±(\S+), balance ±(\S+)", table)
+    assert uncs and all(abs(float(u)) < 1e-12 for u in uncs.groups()) and "verdict:" not in table  # constant: round-off
+    # an oscillating run (+-5 % on the wing's downforce, no drift): not converged but statistically steady, the
+    # uncertainty is the half range and the reasons are printed; a mesh report is shown when there is one
+    shutil.rmtree(case / "openfoam" / "postProcessing")
+    it = np.arange(1, 401)
+    for name, base in (("forces_car", wing + floor), ("forces_front_wing", wing)):
+        d = case / "openfoam" / "postProcessing" / name / "0"
+        d.mkdir(parents=True)
+        fz = base[2] + 0.05 * 300.0 * np.sin(0.3 * it)
+        (d / "force.dat").write_text("# Time total_x total_y total_z\n" + "".join(
+            f"{i} {base[0]} {base[1]} {z}\n" for i, z in zip(it, fz, strict=True)))
+        (d / "moment.dat").write_text("# Time total_x total_y total_z\n" + "".join(f"{i} 0 0 0\n" for i in it))
+    (case / "openfoam" / "csm_mesh_report.json").write_text(json.dumps(
+        {"layer_coverage_pct": 91.25, "checkmesh_ok": True, "layer_quality": "strict"}))
+    assert csm(["results", str(case)]) == 0
+    table = capsys.readouterr().out
+    assert "NOT converged (statistically steady) after 400 iterations" in table
+    assert "verdict: not converged, but statistically steady" in table and "cla_m2 leaves the ±2 % band" in table
+    unc = float(re.search(r"CLA ±([0-9.eE+-]+)", table).group(1))
+    assert unc == pytest.approx(15.0 / q, rel=0.012)  # half range of the 15 N swing (sampled peaks: 1.1 %)
+    assert "prism layers on 91.2 % of the wall faces, checkMesh OK, layer quality strict" in table
     assert csm(["results", str(tmp_path)]) == 2
     assert "no manifest.json" in capsys.readouterr().err
