@@ -53,6 +53,8 @@ PAIRS = (("r250", "straight20", "R = 250 m vs straight, 20 m/s", "straight20"),
 KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "yaw_moment_nm")
 BAND_KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front")
 MESH_LEVELS = ("coarse", "medium", "default", "fine")  #: coarse to fine
+#: apparent orders a GCI is reported for: a quarter to twice the formal order (2) of csm's schemes
+P_RANGE = (0.5, 4.0)
 
 
 def pct(a: float, b: float) -> float:
@@ -177,7 +179,9 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
     dict or None
         ``p`` (apparent order), ``phi_ext`` (Richardson extrapolation), ``e_a`` (relative change fine to
         medium), ``e_ext`` (relative error of the fine value against phi_ext) and ``gci_fine`` (all
-        fractions, not %); None when the convergence is not monotone (e32/e21 <= 0) or the changes vanish.
+        fractions, not %), ``in_range`` True; None when the convergence is not monotone (e32/e21 <= 0) or
+        the changes vanish; only ``p`` and ``in_range`` False when p lies outside :data:`P_RANGE` (not
+        in the asymptotic range: no extrapolation, no GCI).
 
     Notes
     -----
@@ -200,10 +204,15 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
             p = p_new
             break
         p = p_new
+    if not P_RANGE[0] <= p <= P_RANGE[1]:
+        # far from the scheme's order (2): the three meshes are not in the asymptotic range (the demo car's
+        # skidpad side area -0.058, -0.057, 0.000 gave p = 90 and a "GCI" of 0.00 %); Richardson's
+        # extrapolation means nothing then
+        return {"p": p, "in_range": False}
     phi_ext = (r21**p * p1 - p2) / (r21**p - 1.0)
     e_a = abs((p1 - p2) / p1)
     return {"p": p, "phi_ext": phi_ext, "e_a": e_a, "e_ext": abs((phi_ext - p1) / phi_ext),
-            "gci_fine": fs * e_a / (r21**p - 1.0)}
+            "gci_fine": fs * e_a / (r21**p - 1.0), "in_range": True}
 
 
 def _cells(case: Path) -> int | None:
@@ -324,8 +333,12 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
                 vals = [f"{pr[m][k]:.4f} ({pr[m]['cells']})" if m in pr else "-" for m in MESH_LEVELS]
                 levels = [m for m in reversed(MESH_LEVELS) if m in pr][:3]  # fine first
                 g = gci([pr[m][k] for m in levels], [pr[m]["cells"] for m in levels]) if len(levels) == 3 else None
-                tail = (f"{g['p']:.2f} | {g['phi_ext']:.4f} | {100 * g['gci_fine']:.2f}" if g else
-                        "- | - | " + ("not monotone" if len(levels) == 3 else "needs 3 levels"))
+                if g and g["in_range"]:
+                    tail = f"{g['p']:.2f} | {g['phi_ext']:.4f} | {100 * g['gci_fine']:.2f}"
+                elif g:
+                    tail = f"{g['p']:.3g} | - | p outside {P_RANGE[0]:g}-{P_RANGE[1]:g}: not in the asymptotic range"
+                else:
+                    tail = "- | - | " + ("not monotone" if len(levels) == 3 else "needs 3 levels")
                 md.append(f"| {lb} | {k} | " + " | ".join(vals) + f" | {tail} |")
     p = out / "validation.md"
     p.write_text("\n".join(md) + "\n")

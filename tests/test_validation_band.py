@@ -31,6 +31,11 @@ def test_gci_recovers_a_manufactured_order_and_limit() -> None:
     assert g2 is not None and g2["p"] == pytest.approx(1.5, rel=1e-8)
     # oscillating convergence: no GCI
     assert gci([1.0, 1.1, 1.05], cells) is None
+    # monotone but far from the asymptotic range: the demo car's skidpad side area on default, medium, coarse
+    # (0.0004, -0.0567, -0.0582 m2) gives p ~ 90 and would report a GCI of 0.00 %; no extrapolation then
+    far = gci([0.0004, -0.0567, -0.0582], [757_102, 395_342, 121_586])
+    assert far is not None and far["in_range"] is False and far["p"] > 4.0 and "gci_fine" not in far
+    assert g["in_range"] and g2["in_range"]
 
 
 def test_difference_band_combines_mesh_placement_and_iteration_noise() -> None:
