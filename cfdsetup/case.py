@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from trimesh.transformations import transform_points
 
 from vehdyn import __version__ as csm_version
 from vehdyn.constants import GRAVITY_M_S2
@@ -95,21 +96,11 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     # the twin's wing had the coarser gap mesh and the comparison mixed mesh with flow
     floor_levels = {}
     if cfg.straight and design:
-        steady_log = logging.getLogger("vehdyn.steady")
-        was_disabled, steady_log.disabled = steady_log.disabled, True  # the turn's warnings are not the twin's
-        try:
-            turn_state = op.solve(veh)
-        finally:
-            steady_log.disabled = was_disabled
-        turn = pose_of(turn_state, False)
-        turn_parts = []
-        for p in posed:
-            tm = design[p.name][1].copy()
-            tm.apply_transform(turn.matrices[p.name])
-            turn_parts.append(PartMesh(p.name, p.role, tm, p.level, p.feature_level))
-        floor_levels = {gg.part: gg.level for gg in ground_gaps(turn_parts, mesh)}
+        turn = pose_of(op.solve(veh, log_warnings=False), False)  # the turn's warnings are not the twin's
+        floor_levels = {gg.part: gg.level for gg in ground_gaps(
+            [(p.name, p.role, transform_points(design[p.name][1].vertices, turn.matrices[p.name])) for p in posed], mesh)}
     # the gap's cells: the part's surface level, or its ground-gap box where that is finer
-    gap_list = ground_gaps(posed, mesh, floor_levels)
+    gap_list = ground_gaps([(p.name, p.role, p.mesh.vertices) for p in posed], mesh, floor_levels)
     gaps = {g.part: g for g in gap_list}
 
     def gap_cell(p: PartMesh) -> tuple[float, str]:
@@ -189,10 +180,11 @@ def _cooling_zones(cfg: CaseConfig, posed: list[PartMesh],
     return tuple(rads), tuple(fans)
 
 
-def ground_gaps(posed: list[PartMesh], mesh: MeshSpec, min_levels: dict[str, int] | None = None) -> list[GroundGap]:
-    """Ground-gap refinement boxes for the posed parts (mesh.ground_gap_cells across each low part's gap;
-    *min_levels*: a level per part the box does not go below, e.g. a straight twin's turn's)."""
-    return ground_gap_boxes([(p.name, p.role, np.asarray(p.mesh.vertices, dtype=float)) for p in posed],
+def ground_gaps(parts: list[tuple[str, str, Any]], mesh: MeshSpec, min_levels: dict[str, int] | None = None) -> list[GroundGap]:
+    """Ground-gap refinement boxes for posed parts given as (name, role, lab-frame vertices)
+    (mesh.ground_gap_cells across each low part's gap; *min_levels*: a level per part the box does not
+    go below, e.g. a straight twin's turn's)."""
+    return ground_gap_boxes([(n, r, np.asarray(v, dtype=float)) for n, r, v in parts],
                             mesh.background_cell_m, mesh.ground_gap_cells, body_level=mesh.underbody_gap_level,
                             min_levels=min_levels)
 

@@ -56,10 +56,10 @@ class OperatingPoint:
             d["lateral_accel_g"] = self.lateral_accel_g
         return d
 
-    def solve(self, veh: Vehicle) -> SteadyState:
+    def solve(self, veh: Vehicle, *, log_warnings: bool = True) -> SteadyState:
         """The constant-aero steady turn (:func:`vehdyn.steady.solve`; the CFD pose uses this one)."""
         return solve(veh, self.radius_m, speed_m_s=self.speed_m_s, lateral_accel_g=self.lateral_accel_g,
-                     direction=self.direction, load_model=self.load_model)
+                     direction=self.direction, load_model=self.load_model, log_warnings=log_warnings)
 
     def solve_coupled(self, veh: Vehicle) -> SteadyState:
         """The steady turn with the pose ⇄ aero coupling (:func:`vehdyn.coupled.solve_coupled`)."""

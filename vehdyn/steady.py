@@ -525,13 +525,14 @@ def check_operating_point(veh: Vehicle, radius_m: float, speed_m_s: float | None
 
 
 def solve(veh: Vehicle, radius_m: float, *, speed_m_s: float | None = None, lateral_accel_g: float | None = None,
-          direction: Direction = "left", load_model: LoadModel = "bicycle") -> SteadyState:
+          direction: Direction = "left", load_model: LoadModel = "bicycle", log_warnings: bool = True) -> SteadyState:
     """Solve one steady turn, checked and with the paper's stability warning.
 
     Give exactly one of *speed_m_s* or *lateral_accel_g*. A lateral acceleration above the car's
     cap raises ConfigError; a demand above the tyres' capacity (under the cap) is solved truncated
     at the peak, with a warning naming the saturated axle and the largest feasible lateral
-    acceleration at that radius.
+    acceleration at that radius. The warnings are logged (``log_warnings=False``: only returned, in
+    ``SteadyState.warnings``, e.g. for a turn solved on behalf of its straight twin).
     """
     r, v, ay_g = check_operating_point(veh, radius_m, speed_m_s, lateral_accel_g, direction)
     d = solve_batch(veh, np.array([r]), np.array([v]), direction, load_model)
@@ -553,15 +554,17 @@ def solve(veh: Vehicle, radius_m: float, *, speed_m_s: float | None = None, late
         if len(which) == 2:
             warnings.append(f"both axles saturate at {ay_g:.3f} G: no steady turn exists at {v:.2f} m/s, R = {r:g} m; "
                             "the pose (and a CFD case of it) is not a state the car can hold")
-        for w in warnings:
-            log.warning(w)
+        if log_warnings:
+            for w in warnings:
+                log.warning(w)
     # implausible but valid (issue 16): inner wheels off the ground, e.g. from cg_height_m: 2
     lifted = [w for w, fz in zip(WHEELS, np.ravel(d["load_n"][:, 0]), strict=True) if fz <= 1e-9 * veh.weight_n]
     if lifted:
         w = (f"{' and '.join(lifted)} carry no load at {ay_g:.3f} G: "
              + ("a two-wheel pose (the car would roll over; is vehicle.cg_height_m = "
                 f"{veh.cg_height_m:g} m right?)" if len(lifted) >= 2 else "an inner wheel lifts off"))
-        log.warning(w)
+        if log_warnings:
+            log.warning(w)
         warnings.append(w)
     return SteadyState(direction=direction, load_model=load_model, data=d, warnings=tuple(warnings),
                        max_lateral_accel_g=aymax, max_speed_m_s=vmax, limiting_axle=axle)
