@@ -25,7 +25,7 @@ from vehdyn.fsutil import atomic_dir, sha256_file
 from .cad import clearance
 from .config import SPRUNG_ROLES, ZONE_ROLES, CaseConfig, MeshSpec, car_length_m
 from .context import CaseContext, PartMesh
-from .domain import GroundGap, build_sector, ground_gap_boxes, wake_zones
+from .domain import GroundGap, WakeZone, build_sector, ground_gap_boxes, wake_zones
 from .geometry import prepare_geometry
 from .numerics import case_layers, case_part_layers
 from .openfoam import NU_AIR_M2_S, OpenFOAMInputs, write_openfoam_case
@@ -129,6 +129,7 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                           twin_radius_m=op.radius_m if cfg.straight else None,
                           grid_offset_m=mesh.grid_offset_cells * mesh.background_cell_m)
     zones = wake_zones(sector, car_len, car_w / 2, car_h, mesh.wake_levels)
+    zones += slot_zones(cadg.zones if cadg is not None else {}, posed, pose.matrices, mesh.slot_level_increment)
     boxes = []
     for p in posed:
         if p.role == "body":
@@ -153,6 +154,22 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                        car_length_m=car_len, car_width_m=car_w, car_height_m=car_h, q_pa=0.5 * rho * v * v,
                        cad=cadg, clearances=clear, ride_height_m=(rhf, rhr), radiators=radiators, fans=fans,
                        ground_gaps=tuple(gap_list))
+
+
+def slot_zones(design_zones: dict[str, tuple[str, Any]], posed: list[PartMesh], matrices: dict[str, Any],
+               increment: int) -> list[WakeZone]:
+    """Refinement zones that move with a part (the demo wings' slots), posed with it, refined to the part's
+    surface level + *increment* (0: none); zones of parts not in the case are skipped."""
+    if increment <= 0:
+        return []
+    levels = {p.name: p.level for p in posed}
+    out = []
+    for name, (part, m) in design_zones.items():
+        if part in levels:
+            z = m.copy()
+            z.apply_transform(matrices[part])
+            out.append(WakeZone(name, min(10, levels[part] + increment), z))
+    return out
 
 
 def _cooling_zones(cfg: CaseConfig, posed: list[PartMesh],
@@ -222,6 +239,8 @@ def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
                  "layer_first_m": layers.first_m, "layer_total_m": layers.total_m, "layer_expansion": layers.expansion,
                  "yplus_target": layers.yplus_target, "wall_treatment": "wall functions (nutUSpaldingWallFunction)",
                  "layer_final_fraction": cfg.mesh.layer_final_thickness,
+                 "slot_zones": {z.name: {"level": z.level, "cell_m": cfg.mesh.background_cell_m / 2**z.level}
+                                for z in ctx.zones if z.name.startswith("slot_")},
                  "part_layers": {n: {"layers": ls.n_layers, "total_m": ls.total_m, "final_m": ls.final_m}
                                  for n, ls in case_part_layers(ctx).items()},
                  "grid_offset_cells": cfg.mesh.grid_offset_cells,

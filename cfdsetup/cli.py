@@ -89,7 +89,9 @@ def case_main(argv: Sequence[str] | None = None) -> int:
                 of["formulation"] = a.formulation
             if a.iterations is not None:  # 0 or negative: refused by the schema, naming openfoam.iterations
                 of["iterations"] = a.iterations
-                of["write_interval"] = a.iterations
+                # a YAML write_interval stays (clamped to the iterations by the case); without one the schema's
+                # default applies (<= 100 and < iterations: intermediate fields). Setting it to the iterations,
+                # as csm did until session 5, left a --iterations run without intermediate writes
             raw["openfoam"] = of
         if a.straight:
             raw["straight"] = True

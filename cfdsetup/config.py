@@ -105,9 +105,9 @@ class MeshSpec:
     #: level of the box between the undertray (role body) and the ground (0: none); a fixed level, the
     #: same for a turn and its straight twin (cfdsetup.domain.ground_gap_boxes)
     underbody_gap_level: int = 5
-    #: background grid shifted by this fraction of a cell along and across the path (0: none;
-    #: 0.5 measures mesh-placement noise)
+    #: background grid shifted by this fraction of a cell along and across the path (0.5: placement noise)
     grid_offset_cells: float = 0.0
+    slot_level_increment: int = 2  #: slot zones (democar.build_demo_slot_zones): the wing's level + this (0: none)
     #: per-part surface refinement (name, min level, max level) from mesh.parts
     part_levels: tuple[tuple[str, int, int], ...] = ()
 
@@ -119,9 +119,11 @@ class MeshSpec:
 #: log: docs/cfdsetup.md, "Numerics"). Low-Re (y+ ~1) meshing is not offered: snappyHexMesh
 #: does not extrude 20+ layers reliably on a car and the sizes it needs are beyond this toolkit's targets.
 MESH_PRESETS: dict[str, dict[str, Any]] = {
-    # coarse: for tests and CI (tens of thousands of cells); default: design work; fine: validation
+    # coarse: for tests and CI (tens of thousands of cells); default: design work; fine: validation. Coarse has
+    # no slot zones: its 25 mm wing cells +2 levels still give 2 cells in a 12 mm slot (docs/validation.md)
     "coarse": dict(background_cell_m=0.4, body_level=3, aero_level=4, wheel_level=3, wake_levels=(2, 1, 1),
-                   near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4),
+                   near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4,
+                   slot_level_increment=0),
     # medium: between coarse and default for the validation mesh study (Celik GCI needs three distinct
     # levels; it was default's copy until 2026-12-15): coarse's levels on a background 0.4/1.58 m, so the
     # cell sizes run coarse -> medium -> default in steps of ~1.58 (default = 0.32 m with every level +1 =
@@ -242,9 +244,9 @@ def _geometry(g: Mapping[str, Any], base: Path) -> GeometrySpec:
             if path.suffix.lower() not in (".stl", ".obj"):
                 raise ConfigError(f"{pw}.file = {pr['file']!r}: must be an .stl or .obj file")
             pname = check_name(pr["name"], f"{pw}.name")
-            if pname in RESERVED_NAMES or pname.startswith("box_"):
+            if pname in RESERVED_NAMES or pname.startswith(("box_", "slot_")):
                 raise ConfigError(f"{pw}.name = {pname!r}: reserved for csm's own patches/zones "
-                                  f"({', '.join(sorted(RESERVED_NAMES))}, box_*)")
+                                  f"({', '.join(sorted(RESERVED_NAMES))}, box_*, slot_*)")
             parts.append(PartSpec(name=pname, path=path, unit=unit, role=role,
                                   porous=porous_spec(pr["porous"], f"{pw}.porous") if role == "radiator" else None,
                                   fan=fan_spec(pr["fan"], f"{pw}.fan") if role == "fan" else None))
@@ -318,7 +320,7 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
     w = "mesh"
     over = ("background_cell_m", "body_level", "aero_level", "wheel_level", "wake_levels", "near_level", "layers",
             "feature_level", "layer_expansion", "layer_final_thickness", "ground_gap_cells", "underbody_gap_level",
-            "grid_offset_cells")
+            "grid_offset_cells", "slot_level_increment")
     check_keys(m, w, optional=("preset", "parts") + over)
     preset = get_choice(m, "preset", w, tuple(MESH_PRESETS), "default")
     vals = dict(MESH_PRESETS[preset])
@@ -333,11 +335,12 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
             vals[k] = get_float(m, k, w, lo=0.05, hi=1.0)
         elif k == "grid_offset_cells":
             vals[k] = get_float(m, k, w, lo=0.0, hi=1.0)
-        elif k in ("ground_gap_cells", "underbody_gap_level"):
+        elif k in ("ground_gap_cells", "underbody_gap_level", "slot_level_increment"):
             v = m[k]
-            hi = 20 if k == "ground_gap_cells" else 8
+            hi, zero = {"ground_gap_cells": (20, "ground-gap box"), "underbody_gap_level": (8, "ground-gap box"),
+                        "slot_level_increment": (4, "slot zones")}[k]
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= hi:
-                raise ConfigError(f"mesh.{k} = {v!r}: must be an integer in [0, {hi}] (0: no ground-gap box)")
+                raise ConfigError(f"mesh.{k} = {v!r}: must be an integer in [0, {hi}] (0: no {zero})")
             vals[k] = v
         elif k == "wake_levels":
             v = m[k]

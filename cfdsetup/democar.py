@@ -243,6 +243,58 @@ def wing_solid(w: WingDesign) -> Manifold:
     return _union(solids)
 
 
+#: slot refinement zones: the slot's neighbourhood is the parts of the two sections within this many slot
+#: gaps of each other, grown by SLOT_ZONE_MARGIN_M (a 12 mm slot: ~45 x 30 mm round the throat, the
+#: channel's entry above the element ahead and its exit under the flap)
+SLOT_ZONE_REACH_GAPS = 2.0
+SLOT_ZONE_MARGIN_M = 0.003
+
+
+def _densify(poly: np.ndarray, step_m: float) -> np.ndarray:
+    """A closed outline with extra points on every edge so that none is longer than *step_m*."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    pts = []
+    for p0, p1 in zip(a, b, strict=True):
+        n = max(1, int(math.ceil(float(np.linalg.norm(p1 - p0)) / step_m)))
+        t = np.arange(n)[:, None] / n
+        pts.append(p0 + t * (p1 - p0))
+    return np.concatenate(pts)
+
+
+def slot_outlines(w: WingDesign) -> list[np.ndarray]:
+    """Closed (x, z) outlines round each slot of *w* (between element i and i + 1), floor frame [m].
+
+    Each is the convex hull of the two sections' points that lie within SLOT_ZONE_REACH_GAPS slot gaps
+    of the other section, grown by SLOT_ZONE_MARGIN_M: the trailing edge of the element ahead, the
+    leading edge of the flap and the channel between them.
+    """
+    secs = wing_sections(w)
+    reach = SLOT_ZONE_REACH_GAPS * w.gap_m
+    out = []
+    for prev, nxt in zip(secs[:-1], secs[1:], strict=True):
+        dp, dn = _densify(prev, 0.001), _densify(nxt, 0.001)
+        near_p = dp[_seg_dist(dp, nxt, np.roll(nxt, -1, axis=0)).min(axis=1) <= reach]
+        near_n = dn[_seg_dist(dn, prev, np.roll(prev, -1, axis=0)).min(axis=1) <= reach]
+        hull = (CrossSection.hull_points(np.concatenate([near_p, near_n])).offset(SLOT_ZONE_MARGIN_M, JoinType.Round, 2.0, 8)
+                .simplify(2e-4))  # no near-coincident points: sliver facets once posed and written
+        out.append(np.asarray(hull.to_polygons()[0], dtype=np.float64))
+    return out
+
+
+def slot_zone_solids(w: WingDesign) -> list[Manifold]:
+    """One closed solid per slot of *w*: its outline (:func:`slot_outlines`) over the flap's span, up to the
+    endplates' inner faces (floor frame)."""
+    y1 = w.endplate_y_m
+    out = []
+    for outline in slot_outlines(w):
+        if w.flap_inner_y_m > 0.0:
+            y0 = w.flap_inner_y_m - SLOT_ZONE_MARGIN_M
+            out.append(_symmetric(_extrude_y(outline, y0, y1)))
+        else:
+            out.append(_extrude_y(outline, -y1, y1))
+    return out
+
+
 def body_solid(wheelbase_m: float) -> Manifold:
     """Monocoque, nose, cockpit with driver, ducted sidepods and undertray (floor frame)."""
     L = wheelbase_m
@@ -374,6 +426,25 @@ def build_demo_car(veh: Vehicle, ride_height_front_m: float = 0.035, ride_height
                        ("wheel_RL", -L, veh.track_rear_m / 2), ("wheel_RR", -L, -veh.track_rear_m / 2)):
         parts[name] = (name, trimesh.Trimesh(vertices=wv + np.array([x, y, rw]), faces=wf.copy(), process=False))
     return parts
+
+
+def build_demo_slot_zones(veh: Vehicle, ride_height_front_m: float = 0.035,
+                          ride_height_rear_m: float = 0.035) -> dict[str, tuple[str, trimesh.Trimesh]]:
+    """Refinement zones round the demo wings' slots, {name: (part, closed mesh)} in the design frame [m].
+
+    Sheared onto the ride-height line like the wings (:func:`build_demo_car`); named
+    ``slot_<part>_<i>`` (slot i between element i and i + 1). They are refinement regions, not walls:
+    the case poses each with its part and refines inside it (``mesh.slot_level_increment``).
+    """
+    L = veh.wheelbase_m
+    out: dict[str, tuple[str, trimesh.Trimesh]] = {}
+    for part, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
+        for i, solid in enumerate(slot_zone_solids(w), start=1):
+            m = _to_trimesh(solid)
+            v = np.array(m.vertices)
+            v[:, 2] += _floor_z(v[:, 0], L, ride_height_front_m, ride_height_rear_m)
+            out[f"slot_{part}_{i}"] = (part, trimesh.Trimesh(vertices=v, faces=np.array(m.faces), process=False))
+    return out
 
 
 @functools.lru_cache(maxsize=4)

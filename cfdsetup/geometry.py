@@ -9,7 +9,7 @@ grows the wheels into the ground for the contact patch (:mod:`cfdsetup.cad`). No
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -54,6 +54,9 @@ class CadGeometry:
     design_ride_height_source: tuple[str, str]  #: "measured" | "declared" | "demo" per axle
     repairs: tuple[RepairRecord, ...]
     sink_m: dict[str, float]  #: radial growth applied to each wheel for the contact patch [m]
+    #: refinement zones that move with a part, {name: (part, closed mesh)} in the design frame [m]
+    #: (the demo wings' slots); posed with their part and refined inside (mesh.slot_level_increment)
+    zones: dict[str, tuple[str, trimesh.Trimesh]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, object]:
         return {"frame": {"source": self.frame_source, "origin_m": list(self.origin_m), "forward": self.forward},
@@ -102,7 +105,7 @@ def prepare_geometry(spec: GeometrySpec, veh: Vehicle, *, repair: bool | None = 
         one line naming the field or part, the measured and the expected value, and the likely cause.
     """
     from .config import UNITS_M, WHEEL_ROLES
-    from .democar import build_demo_car, demo_radiator_cores
+    from .democar import build_demo_car, build_demo_slot_zones, demo_radiator_cores
 
     do_repair = spec.repair if repair is None else repair
     repairs: list[RepairRecord] = []
@@ -122,7 +125,8 @@ def prepare_geometry(spec: GeometrySpec, veh: Vehicle, *, repair: bool | None = 
         src = tuple("measured" if m is not None else "demo" for m in measured_rh)
         return CadGeometry(parts=demo, wheels=wheels, frame_source="demo", origin_m=(0.0, 0.0, 0.0), forward="+x",
                            design_ride_height_m=used_rh, design_ride_height_measured_m=measured_rh,
-                           design_ride_height_source=(src[0], src[1]), repairs=(), sink_m={})
+                           design_ride_height_source=(src[0], src[1]), repairs=(), sink_m={},
+                           zones=build_demo_slot_zones(veh, spec.design_ride_height_front_m, spec.design_ride_height_rear_m))
     roles = {p.name: p.role for p in spec.parts}
     cad = {p.name: load_part(p.path, UNITS_M[p.unit], p.name) for p in spec.parts if p.path is not None}
     _check_size(cad)

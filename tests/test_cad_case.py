@@ -149,6 +149,12 @@ def test_cli_repair_and_overrides(tmp_path, capsys) -> None:
     assert csm(["case", str(p), "-o", str(out2), "--no-preview", "--repair", "--lateral-accel-g", "1.0"]) == 0
     man2 = json.loads((out2 / "manifest.json").read_text())
     assert man2["speed_m_s"] == pytest.approx((GRAVITY_M_S2 * 8.125) ** 0.5, rel=1e-9)
+    # --iterations keeps intermediate writes (the schema's default interval: min(100, iterations // 2));
+    # until session 5 it set writeInterval = endTime, so a killed --iterations run left no field
+    out3 = tmp_path / "out3"
+    assert csm(["case", str(p), "-o", str(out3), "--no-preview", "--repair", "--iterations", "300"]) == 0
+    cd = (out3 / "openfoam" / "system" / "controlDict").read_text()
+    assert re.search(r"^endTime\s+300;", cd, re.M) and re.search(r"^writeInterval\s+100;", cd, re.M), cd[:800]
 
 
 def _fake_forces(of: Path, name: str, f: tuple[float, float, float], m: tuple[float, float, float], n: int = 200) -> None:

@@ -250,3 +250,104 @@ def test_cached_build_is_not_shared(car) -> None:
     again = build_demo_car(VEH, HF, HR, SINK)
     for name in ("body", "wheel_FL"):
         assert np.array_equal(again[name][1].vertices, car[name][1].vertices), name
+
+
+# --- slot refinement zones ---------------------------------------------------------------------------
+
+def _throat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Midpoint of the closest approach of two outlines, by brute force over finely resampled edges
+    (independent of the zone code: every 0.2 mm along both outlines)."""
+    def fine(p: np.ndarray) -> np.ndarray:
+        q = np.roll(p, -1, axis=0)
+        n = np.maximum(1, np.ceil(np.linalg.norm(q - p, axis=1) / 2e-4).astype(int))
+        return np.concatenate([p0 + np.arange(k)[:, None] / k * (p1 - p0) for p0, p1, k in zip(p, q, n, strict=True)])
+    fa, fb = fine(a), fine(b)
+    d = np.linalg.norm(fa[:, None, :] - fb[None, :, :], axis=-1)
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    return 0.5 * (fa[i] + fb[j])
+
+
+def _inside(m: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
+    """Point in closed mesh by the winding number (solid angles, van Oosterom & Strackee 1983): no ray library."""
+    out = []
+    for p in np.atleast_2d(pts):
+        a, b, c = (m.vertices[m.faces[:, k]] - p for k in range(3))
+        la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+        num = np.einsum("ij,ij->i", a, np.cross(b, c))
+        den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb \
+            + np.einsum("ij,ij->i", b, c) * la
+        out.append(abs(float(np.sum(2.0 * np.arctan2(num, den)))) > 2.0 * np.pi)  # 4 pi inside, 0 outside
+    return np.array(out)
+
+
+def test_slot_zones_cover_each_slot_and_follow_the_floor_line() -> None:
+    from matplotlib.path import Path as MplPath
+
+    from cfdsetup.democar import build_demo_slot_zones, slot_outlines
+
+    zones = build_demo_slot_zones(VEH, 0.03, 0.045)  # unequal ride heights: the zones must shear like the wings
+    parts = build_demo_car(VEH, 0.03, 0.045, SINK)
+    assert sorted(zones) == ["slot_front_wing_1", "slot_front_wing_2", "slot_rear_wing_1", "slot_rear_wing_2"]
+    for wname, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
+        secs = wing_sections(w)
+        outlines = slot_outlines(w)
+        wing_v = parts[wname][1].vertices
+        for i, (a, b) in enumerate(itertools.pairwise(secs), start=1):
+            part, zm = zones[f"slot_{wname}_{i}"]
+            assert part == wname and zm.is_watertight and zm.volume > 0
+            t = _throat(a, b)
+            # the outline holds the throat with room for a few slot cells on each side of it
+            assert MplPath(outlines[i - 1]).contains_point(t)
+            o = outlines[i - 1]
+            ab = np.roll(o, -1, axis=0) - o
+            u = np.clip(((t - o) * ab).sum(1) / (ab * ab).sum(1), 0.0, 1.0)
+            assert float(np.linalg.norm(o + u[:, None] * ab - t, axis=1).min()) > 0.4 * w.gap_m
+            # in 3-D: the throat at mid flap span is inside the zone, lifted by the same floor line as the wing
+            y = 0.5 * (max(w.flap_inner_y_m, 0.0) + w.endplate_y_m)
+            # the floor line (ride height front 30 mm, rear 45 mm, linear between the axle planes) at the throat
+            dz_wing = 0.03 + (0.045 - 0.03) * (-t[0] / VEH.wheelbase_m)
+            p3 = np.array([[t[0], y, t[1] + dz_wing], [t[0], -y, t[1] + dz_wing]])
+            # ... and the wing itself is there too (its prisms' vertices sit only at the span ends: x-z distance)
+            assert float(np.linalg.norm(wing_v[:, [0, 2]] - p3[0, [0, 2]], axis=1).min()) < 2 * w.gap_m
+            assert _inside(zm, p3).all(), (wname, i, p3)
+            assert not _inside(zm, p3 + np.array([0.0, 0.0, 2.5 * w.gap_m])).any()  # and not far above it
+            # spanwise: the zone ends at the endplates' inner faces and, for outboard flaps, at the flap's inner end
+            assert float(zm.bounds[1, 1]) == pytest.approx(w.endplate_y_m, abs=1e-9)
+            if w.flap_inner_y_m > 0:
+                assert not _inside(zm, np.array([[t[0], 0.5 * w.flap_inner_y_m, t[1] + dz_wing]])).any()
+
+
+def test_slot_zones_in_the_case_levels_and_pose(tmp_path) -> None:
+    """Written cases: medium refines the zones at the wing level + 2, coarse has none; the zone STL is posed
+    with its wing (its points keep their distances to the wing's posed vertices)."""
+    from cfdsetup.case import prepare_case
+    from cfdsetup.config import CaseConfig
+
+    raw = {"name": "slots", "operating_point": {"radius_m": 8.125, "speed_m_s": 11.0, "direction": "left"},
+           "vehicle": "vehicles/ets_table1.yaml", "mesh": {"preset": "medium"}, "solvers": ["openfoam"],
+           "openfoam": {"formulation": "srf", "iterations": 10}}
+    ctx = prepare_case(CaseConfig.from_mapping(raw, CASES))
+    slots = {z.name: z for z in ctx.zones if z.name.startswith("slot_")}
+    assert len(slots) == 4
+    fw = next(p for p in ctx.parts if p.name == "front_wing")
+    assert {z.level for z in slots.values()} == {fw.level + 2}
+    design = ctx.cad.zones["slot_front_wing_1"][1]
+    posed = slots["slot_front_wing_1"].mesh
+    dwing = ctx.design_parts["front_wing"][1].vertices
+    d_design = np.linalg.norm(design.vertices[:5, None] - dwing[None, ::97], axis=-1)
+    d_posed = np.linalg.norm(posed.vertices[:5, None] - fw.mesh.vertices[None, ::97], axis=-1)
+    np.testing.assert_allclose(d_posed, d_design, atol=1e-9)  # a rigid motion with the wing
+    raw["mesh"] = {"preset": "coarse"}
+    assert not [z for z in prepare_case(CaseConfig.from_mapping(raw, CASES)).zones if z.name.startswith("slot_")]
+    raw["mesh"] = {"preset": "coarse", "slot_level_increment": 1}
+    from cfdsetup.config import MESH_PRESETS
+
+    assert {z.level for z in prepare_case(CaseConfig.from_mapping(raw, CASES)).zones
+            if z.name.startswith("slot_")} == {MESH_PRESETS["coarse"]["aero_level"] + 1}
+    from vehdyn.errors import ConfigError
+
+    for bad in (-1, 5, 1.5, True):
+        raw["mesh"] = {"preset": "coarse", "slot_level_increment": bad}
+        with pytest.raises(ConfigError, match=r"^mesh\.slot_level_increment = .*: must be an integer in \[0, 4\] "
+                                              r"\(0: no slot zones\)$"):
+            CaseConfig.from_mapping(raw, CASES)
