@@ -436,14 +436,23 @@ def build_demo_slot_zones(veh: Vehicle, ride_height_front_m: float = 0.035,
     ``slot_<part>_<i>`` (slot i between element i and i + 1). They are refinement regions, not walls:
     the case poses each with its part and refines inside it (``mesh.slot_level_increment``).
     """
-    L = veh.wheelbase_m
     out: dict[str, tuple[str, trimesh.Trimesh]] = {}
+    for name, (part, v0, f) in _slot_meshes().items():
+        v = v0.copy()
+        v[:, 2] += _floor_z(v[:, 0], veh.wheelbase_m, ride_height_front_m, ride_height_rear_m)
+        out[name] = (part, trimesh.Trimesh(vertices=v, faces=f.copy(), process=False))
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def _slot_meshes() -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
+    """The slot zones in the floor frame, {name: (part, vertices, faces)} (read-only; cached: the section
+    bisections take ~0.2 s and every case of a sweep asks for the same zones)."""
+    out = {}
     for part, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
         for i, solid in enumerate(slot_zone_solids(w), start=1):
-            m = _to_trimesh(solid)
-            v = np.array(m.vertices)
-            v[:, 2] += _floor_z(v[:, 0], L, ride_height_front_m, ride_height_rear_m)
-            out[f"slot_{part}_{i}"] = (part, trimesh.Trimesh(vertices=v, faces=np.array(m.faces), process=False))
+            v, f = _arrays(solid)
+            out[f"slot_{part}_{i}"] = (part, _readonly(v), _readonly(f))
     return out
 
 
