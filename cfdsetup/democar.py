@@ -85,10 +85,15 @@ class WingDesign:
     endplate_bottom_z_m: float | None  #: None: the hull's bottom
 
 
+#: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that
+#: element's incidence + its trailing-edge camber slope, 11.3 deg for a 6412, 7.6 for a 4412): the front
+#: wing's first design (4/16/28 deg, flaps 0.17/0.12 m) met it 10.6 and 6.9 deg low, its flaps carried
+#: almost nothing (medium skidpad: front wing CLA 0.43); 3/23/40 deg with 0.14/0.09 m flaps (to stay
+#: under the 250 mm height limit) gives 0.56 (docs/validation.md). The rear wing's mismatch is -2.6/+1.1.
 FRONT_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=4.0),
-              Element(naca="4412", chord_m=0.17, incidence_deg=16.0),
-              Element(naca="4412", chord_m=0.12, incidence_deg=28.0)),
+    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=3.0),
+              Element(naca="4412", chord_m=0.14, incidence_deg=23.0),
+              Element(naca="4412", chord_m=0.09, incidence_deg=40.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0)
 REAR_WING = WingDesign(
