@@ -130,7 +130,14 @@ def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
 
 
 def wing_sections(w: WingDesign) -> list[np.ndarray]:
-    """The wing's element outlines (x, z) [m] in the floor frame, main element first."""
+    """The wing's element outlines (x, z) [m] in the floor frame, main element first (fresh copies)."""
+    return [s.copy() for s in _wing_sections(w)]
+
+
+@functools.lru_cache(maxsize=8)
+def _wing_sections(w: WingDesign) -> tuple[np.ndarray, ...]:
+    """:func:`wing_sections`, cached per design (read-only): the bisections take ~0.1 s a wing, and the wing
+    solids and the slot zones both need them."""
     main = _section(w.elements[0], np.zeros(2))
     main = main + np.array([w.le_x_m - main[:, 0].max(), w.bottom_z_m - main[:, 1].min()])
     out = [main]
@@ -150,7 +157,7 @@ def wing_sections(w: WingDesign) -> list[np.ndarray]:
             else:
                 hi = mid
         out.append(_section(el, base + hi * n))
-    return out
+    return tuple(_readonly(a) for a in out)
 
 
 # --- 3-D helpers -------------------------------------------------------------------------------------
@@ -187,11 +194,6 @@ def _arrays(m: Manifold) -> tuple[np.ndarray, np.ndarray]:
     mesh = m.to_mesh64()
     return (np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy(),
             np.asarray(mesh.tri_verts, dtype=np.int64).copy())
-
-
-def _to_trimesh(m: Manifold) -> trimesh.Trimesh:
-    v, f = _arrays(m)
-    return trimesh.Trimesh(vertices=v, faces=f, process=False)  # manifold's mesh is already indexed
 
 
 def _mirror_exact(m: Manifold) -> trimesh.Trimesh:
@@ -451,8 +453,8 @@ def build_demo_slot_zones(veh: Vehicle, ride_height_front_m: float = 0.035,
 
 @functools.lru_cache(maxsize=1)
 def _slot_meshes() -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
-    """The slot zones in the floor frame, {name: (part, vertices, faces)} (read-only; cached: the section
-    bisections take ~0.2 s and every case of a sweep asks for the same zones)."""
+    """The slot zones in the floor frame, {name: (part, vertices, faces)} (read-only; cached: every case
+    of a sweep asks for the same zones)."""
     out = {}
     for part, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
         for i, solid in enumerate(slot_zone_solids(w), start=1):
