@@ -238,7 +238,7 @@ def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
         "mesh": {"preset": cfg.mesh.preset, "background_cell_m": cfg.mesh.background_cell_m, "layers": cfg.mesh.layers,
                  "layer_first_m": layers.first_m, "layer_total_m": layers.total_m, "layer_expansion": layers.expansion,
                  "yplus_target": layers.yplus_target, "wall_treatment": "wall functions (nutUSpaldingWallFunction)",
-                 "layer_final_fraction": cfg.mesh.layer_final_thickness,
+                 "layer_final_fraction": cfg.mesh.layer_final_thickness, "aero_layers": cfg.mesh.aero_layers,
                  "slot_zones": {z.name: {"level": z.level, "cell_m": cfg.mesh.background_cell_m / 2**z.level}
                                 for z in ctx.zones if z.name.startswith("slot_")},
                  "part_layers": {n: {"layers": ls.n_layers, "total_m": ls.total_m, "final_m": ls.final_m}

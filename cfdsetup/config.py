@@ -108,6 +108,7 @@ class MeshSpec:
     #: background grid shifted by this fraction of a cell along and across the path (0.5: placement noise)
     grid_offset_cells: float = 0.0
     slot_level_increment: int = 2  #: slot zones (democar.build_demo_slot_zones): the wing's level + this (0: none)
+    aero_layers: bool = True  #: prism layers on aero parts (wings); see docs/cfdsetup.md "Numerics"
     #: per-part surface refinement (name, min level, max level) from mesh.parts
     part_levels: tuple[tuple[str, int, int], ...] = ()
 
@@ -124,11 +125,9 @@ MESH_PRESETS: dict[str, dict[str, Any]] = {
     "coarse": dict(background_cell_m=0.4, body_level=3, aero_level=4, wheel_level=3, wake_levels=(2, 1, 1),
                    near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4,
                    slot_level_increment=0),
-    # medium: between coarse and default for the validation mesh study (Celik GCI needs three distinct
-    # levels; it was default's copy until 2026-12-15): coarse's levels on a background 0.4/1.58 m, so the
-    # cell sizes run coarse -> medium -> default in steps of ~1.58 (default = 0.32 m with every level +1 =
-    # 0.16 m at coarse's levels). Approximately systematic: the count-based front-wing gap box and the
-    # outer wake level do not scale exactly (docs/validation.md)
+    # medium: coarse's levels on a background 0.4/1.58 m, so cells run coarse -> medium -> default in steps of
+    # ~1.58 (default = 0.32 m, every level +1) for the mesh study (Celik GCI needs three levels); approximately
+    # systematic: the count-based front-wing gap box and the outer wake level do not scale (docs/validation.md)
     "medium": dict(background_cell_m=0.253, body_level=3, aero_level=4, wheel_level=3, wake_levels=(2, 1, 1),
                    near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4),
     "default": dict(background_cell_m=0.32, body_level=4, aero_level=5, wheel_level=4, wake_levels=(3, 2, 1),
@@ -320,7 +319,7 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
     w = "mesh"
     over = ("background_cell_m", "body_level", "aero_level", "wheel_level", "wake_levels", "near_level", "layers",
             "feature_level", "layer_expansion", "layer_final_thickness", "ground_gap_cells", "underbody_gap_level",
-            "grid_offset_cells", "slot_level_increment")
+            "grid_offset_cells", "slot_level_increment", "aero_layers")
     check_keys(m, w, optional=("preset", "parts") + over)
     preset = get_choice(m, "preset", w, tuple(MESH_PRESETS), "default")
     vals = dict(MESH_PRESETS[preset])
@@ -333,8 +332,8 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
             vals[k] = get_float(m, k, w, lo=1.0, hi=2.0)
         elif k == "layer_final_thickness":
             vals[k] = get_float(m, k, w, lo=0.05, hi=1.0)
-        elif k == "grid_offset_cells":
-            vals[k] = get_float(m, k, w, lo=0.0, hi=1.0)
+        elif k in ("grid_offset_cells", "aero_layers"):
+            vals[k] = get_float(m, k, w, lo=0.0, hi=1.0) if k == "grid_offset_cells" else get_bool(m, k, w, True)
         elif k in ("ground_gap_cells", "underbody_gap_level", "slot_level_increment"):
             v = m[k]
             hi, zero = {"ground_gap_cells": (20, "ground-gap box"), "underbody_gap_level": (8, "ground-gap box"),

@@ -131,7 +131,9 @@ def case_part_layers(ctx: CaseContext) -> dict[str, LayerSizing]:
 
     The first layer is :func:`case_layers`' (y+ target at the case speed); the count is
     :func:`layer_count` for the part's finest surface level (background cell / 2^level) and the
-    preset's ``layer_final_thickness``, at least the preset's ``layers``. Radiator and fan zones get none.
+    preset's ``layer_final_thickness``, at least the preset's ``layers``. Radiator and fan zones get none;
+    aero parts (wings) get none when ``mesh.aero_layers`` is false (2-D wing-section evidence for and against
+    it: docs/validation.md, "Session 6").
     """
     mesh = ctx.cfg.mesh
     base = case_layers(ctx)
@@ -140,7 +142,8 @@ def case_part_layers(ctx: CaseContext) -> dict[str, LayerSizing]:
         if p.role in ZONE_ROLES:
             continue
         n = (layer_count(base.first_m, mesh.layer_expansion, mesh.background_cell_m / 2 ** p.level,
-                         mesh.layer_final_thickness, mesh.layers) if base.n_layers else 0)
+                         mesh.layer_final_thickness, mesh.layers)
+             if base.n_layers and (p.role != "aero" or mesh.aero_layers) else 0)
         out[p.name] = layer_sizing(ctx.speed_m_s, max(ctx.car_length_m, 1.0), NU_AIR_M2_S, n, mesh.layer_expansion)
     return out
 

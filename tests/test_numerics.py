@@ -365,3 +365,42 @@ def test_allrun_meshes_again_with_strict_layer_quality_after_inverted_cells(tmp_
     (tmp_path / "calls.checked").touch()  # every checkMesh now answers OK
     subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env, capture_output=True, text=True, timeout=120, check=True)
     assert json.loads((of / "csm_mesh_report.json").read_text())["layer_quality"] == "relaxed"
+
+
+@pytest.mark.parametrize("aero_layers", [False, True])
+def test_wings_get_layers_only_when_asked(aero_layers) -> None:
+    # mesh.aero_layers: off, aero parts (wings) get no prism layers; on, the same per-part rule as every
+    # other wall (a stack from their own surface cell, numerics.layer_count)
+    import yaml
+
+    from cfdsetup.case import prepare_case
+    from cfdsetup.config import CaseConfig
+    from cfdsetup.numerics import case_layers, case_part_layers, layer_count
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": "default",
+                                                                            "aero_layers": aero_layers}}
+    ctx = prepare_case(CaseConfig.from_mapping(raw, CASES.resolve()))
+    stacks, base, mesh = case_part_layers(ctx), case_layers(ctx), ctx.cfg.mesh
+    for p in ctx.parts:
+        if p.role in ("radiator", "fan"):
+            continue
+        want = layer_count(base.first_m, mesh.layer_expansion, mesh.background_cell_m / 2 ** p.level,
+                           mesh.layer_final_thickness, mesh.layers)
+        assert want >= 1
+        got = stacks[p.name].n_layers
+        assert got == (0 if p.role == "aero" and not aero_layers else want), (p.name, p.role, got)
+    assert {p.role for p in ctx.parts} >= {"aero", "body"}
+
+
+def test_aero_layers_must_be_a_boolean() -> None:
+    import yaml
+
+    from cfdsetup.config import CaseConfig
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"aero_layers": "yes please"}}
+    with pytest.raises(ConfigError, match="aero_layers"):
+        CaseConfig.from_mapping(raw, CASES.resolve())

@@ -317,3 +317,28 @@ def test_prism_stacks_match_snappyhexmesh_per_part(case: dict[str, Any], tmp_pat
         assert k == n, name
         assert total == pytest.approx(t1 * (r**n - 1.0) / (r - 1.0), rel=1e-9), name
     assert foam["body"] > foam["front_wing"]  # the coarser surface cell gets the taller stack
+    # a part given 0 layers gets none in STAR either: the surface control disables prisms on it (else STAR's
+    # global stack would apply to it)
+    body = text[text.index("private void surfaceControl("):text.index("private void volumeControl(")]
+    assert re.search(r"else if \(PRISM_LAYERS > 0\) \{[^}]*PartsCustomPrismsOption\.Type\.DISABLE", body)
+
+
+def test_wings_without_layers_in_both_codes(tmp_path: Path) -> None:
+    # mesh.aero_layers false: no nSurfaceLayers entry for the wings in snappyHexMeshDict, 0 layers in the macro's
+    # surface control for them (which then disables prisms there), the other walls unchanged
+    import yaml
+
+    from cfdsetup.case import prepare_case, write_case
+    from cfdsetup.config import CaseConfig
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": "coarse", "aero_layers": False}}
+    out = write_case(prepare_case(CaseConfig.from_mapping(raw, CASES.resolve())), tmp_path / "c", previews=False)
+    snappy = (out / "openfoam" / "system" / "snappyHexMeshDict").read_text()
+    foam = {m.group(1): int(m.group(2)) for m in re.finditer(r"\n\s+(\w+)\n\s+\{\n\s+nSurfaceLayers (\d+);", snappy)}
+    assert set(foam) == {"body", "wheel_FL", "wheel_FR", "wheel_RL", "wheel_RR"} and min(foam.values()) >= 2
+    macro = next((out / "starccm").glob("*.java")).read_text()
+    calls = dict(re.findall(r'surfaceControl\(mesh, "(\w+)", [^,]+, [^,]+, (\d+), ', macro))
+    assert calls["front_wing"] == "0" and calls["rear_wing"] == "0"
+    assert {n: int(calls[n]) for n in foam} == foam
