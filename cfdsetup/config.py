@@ -319,10 +319,10 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
     w = "mesh"
     over = ("background_cell_m", "body_level", "aero_level", "wheel_level", "wake_levels", "near_level", "layers",
             "feature_level", "layer_expansion", "layer_final_thickness", "ground_gap_cells", "underbody_gap_level",
-            "grid_offset_cells", "slot_level_increment", "aero_layers")
-    check_keys(m, w, optional=("preset", "parts") + over)
+            "grid_offset_cells", "slot_level_increment")
+    check_keys(m, w, optional=("preset", "parts", "aero_layers") + over)
     preset = get_choice(m, "preset", w, tuple(MESH_PRESETS), "default")
-    vals = dict(MESH_PRESETS[preset])
+    vals = dict(MESH_PRESETS[preset], aero_layers=get_bool(m, "aero_layers", w, True))
     for k in over:
         if k not in m:
             continue
@@ -332,8 +332,8 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
             vals[k] = get_float(m, k, w, lo=1.0, hi=2.0)
         elif k == "layer_final_thickness":
             vals[k] = get_float(m, k, w, lo=0.05, hi=1.0)
-        elif k in ("grid_offset_cells", "aero_layers"):
-            vals[k] = get_float(m, k, w, lo=0.0, hi=1.0) if k == "grid_offset_cells" else get_bool(m, k, w, True)
+        elif k == "grid_offset_cells":
+            vals[k] = get_float(m, k, w, lo=0.0, hi=1.0)
         elif k in ("ground_gap_cells", "underbody_gap_level", "slot_level_increment"):
             v = m[k]
             hi, zero = {"ground_gap_cells": (20, "ground-gap box"), "underbody_gap_level": (8, "ground-gap box"),
