@@ -108,32 +108,32 @@ class MeshSpec:
     #: background grid shifted by this fraction of a cell along and across the path (0.5: placement noise)
     grid_offset_cells: float = 0.0
     slot_level_increment: int = 2  #: slot zones (democar.build_demo_slot_zones): the wing's level + this (0: none)
-    aero_layers: bool = True  #: prism layers on aero parts (wings); see docs/cfdsetup.md "Numerics"
+    aero_layers: bool = False  #: prism layers on aero parts (wings; the presets' values); docs/cfdsetup.md "Numerics"
     #: per-part surface refinement (name, min level, max level) from mesh.parts
     part_levels: tuple[tuple[str, int, int], ...] = ()
 
 
-#: One near-wall strategy for every preset: high-Re wall functions (nutUSpaldingWallFunction, valid
-#: through the buffer layer), the first prism layer sized for a first-cell-centre y+ of 40 at the case
-#: speed, and as many layers per part as bring the outermost to ~0.3 of that part's surface cell
-#: (``layers`` is the least count; checked with the yPlus function object and snappyHexMesh's layer
-#: log: docs/cfdsetup.md, "Numerics"). Low-Re (y+ ~1) meshing is not offered: snappyHexMesh
-#: does not extrude 20+ layers reliably on a car and the sizes it needs are beyond this toolkit's targets.
+#: Near wall: high-Re wall functions (nutUSpaldingWallFunction, valid through the buffer layer), the first prism
+#: layer sized for a first-cell-centre y+ of 40 at the case speed, as many layers per part as bring the outermost
+#: to ~0.3 of its surface cell (``layers``: the least count; docs/cfdsetup.md "Numerics"). Wings (role aero) get
+#: no layers from medium up (``aero_layers``): on 90-300 mm elements the y+ 40 stack separates the main element's
+#: suction side (2-D sections vs a resolved low-Re reference: docs/validation.md "Session 7"); coarse (CI) keeps
+#: them layered for a clean mesh. Low-Re (y+ ~1) is not offered: snappyHexMesh does not extrude it under 10 mm cells.
 MESH_PRESETS: dict[str, dict[str, Any]] = {
     # coarse: for tests and CI (tens of thousands of cells); default: design work; fine: validation. Coarse has
     # no slot zones: its 25 mm wing cells +2 levels still give 2 cells in a 12 mm slot (docs/validation.md)
     "coarse": dict(background_cell_m=0.4, body_level=3, aero_level=4, wheel_level=3, wake_levels=(2, 1, 1),
                    near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4,
-                   slot_level_increment=0),
+                   slot_level_increment=0, aero_layers=True),
     # medium: coarse's levels on a background 0.4/1.58 m, so cells run coarse -> medium -> default in steps of
     # ~1.58 (default = 0.32 m, every level +1) for the mesh study (Celik GCI needs three levels); approximately
     # systematic: the count-based front-wing gap box and the outer wake level do not scale (docs/validation.md)
     "medium": dict(background_cell_m=0.253, body_level=3, aero_level=4, wheel_level=3, wake_levels=(2, 1, 1),
-                   near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4),
+                   near_level=2, layers=2, feature_level=3, ground_gap_cells=2, underbody_gap_level=4, aero_layers=False),
     "default": dict(background_cell_m=0.32, body_level=4, aero_level=5, wheel_level=4, wake_levels=(3, 2, 1),
-                    near_level=3, layers=3, feature_level=4, ground_gap_cells=3, underbody_gap_level=5),
+                    near_level=3, layers=3, feature_level=4, ground_gap_cells=3, underbody_gap_level=5, aero_layers=False),
     "fine": dict(background_cell_m=0.25, body_level=5, aero_level=6, wheel_level=5, wake_levels=(4, 3, 2),
-                 near_level=4, layers=1, feature_level=5, ground_gap_cells=5, underbody_gap_level=6),
+                 near_level=4, layers=1, feature_level=5, ground_gap_cells=5, underbody_gap_level=6, aero_layers=False),
 }
 
 
@@ -322,7 +322,7 @@ def _mesh(m: Mapping[str, Any]) -> MeshSpec:
             "grid_offset_cells", "slot_level_increment")
     check_keys(m, w, optional=("preset", "parts", "aero_layers") + over)
     preset = get_choice(m, "preset", w, tuple(MESH_PRESETS), "default")
-    vals = dict(MESH_PRESETS[preset], aero_layers=get_bool(m, "aero_layers", w, True))
+    vals = dict(MESH_PRESETS[preset], aero_layers=get_bool(m, "aero_layers", w, MESH_PRESETS[preset]["aero_layers"]))
     for k in over:
         if k not in m:
             continue

@@ -132,8 +132,8 @@ def case_part_layers(ctx: CaseContext) -> dict[str, LayerSizing]:
     The first layer is :func:`case_layers`' (y+ target at the case speed); the count is
     :func:`layer_count` for the part's finest surface level (background cell / 2^level) and the
     preset's ``layer_final_thickness``, at least the preset's ``layers``. Radiator and fan zones get none;
-    aero parts (wings) get none when ``mesh.aero_layers`` is false (2-D wing-section evidence for and against
-    it: docs/validation.md, "Session 6").
+    aero parts (wings) get none when ``mesh.aero_layers`` is false, the medium, default and fine presets' value
+    (2-D wing sections against a resolved reference: docs/validation.md, "Session 7").
     """
     mesh = ctx.cfg.mesh
     base = case_layers(ctx)

@@ -113,6 +113,7 @@ def write_openfoam_case(out: Path, inputs: OpenFOAMInputs) -> list[Path]:
         put("system/surfaceFeatureExtractDict", render("openfoam", "surfaceFeatureExtractDict.j2", **base, parts=parts))
         snappy = dict(base, parts=parts, zones=zones, boxes=boxes, layers=layers, location=location_in_mesh(sector),
                       part_layers=i.part_layers, cell_m=cell_m,
+                      bare_walls=[p.name for p in walls if not i.part_layers.get(p.name)],
                       layer={"first_m": i.layer.first_m, "expansion": i.layer.expansion,
                              "yplus_target": i.layer.yplus_target, "speed_m_s": speed_m_s,
                              "final_fraction": i.layer_final_fraction},

@@ -394,6 +394,22 @@ def test_wings_get_layers_only_when_asked(aero_layers) -> None:
     assert {p.role for p in ctx.parts} >= {"aero", "body"}
 
 
+@pytest.mark.parametrize(("preset", "layered"), [("coarse", True), ("medium", False), ("default", False), ("fine", False)])
+def test_wing_layers_by_preset(preset, layered) -> None:
+    # the presets' near-wall choice for wings (docs/validation.md "Session 7"): coarse (CI) layered, the design
+    # presets bare; an explicit mesh.aero_layers overrides it either way
+    import yaml
+
+    from cfdsetup.config import CaseConfig
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text())
+    for given, want in ((None, layered), (True, True), (False, False)):
+        mesh = {"preset": preset} | ({} if given is None else {"aero_layers": given})
+        assert CaseConfig.from_mapping(raw | {"mesh": mesh}, CASES.resolve()).mesh.aero_layers is want
+
+
 def test_aero_layers_must_be_a_boolean() -> None:
     import yaml
 

@@ -342,3 +342,21 @@ def test_wings_without_layers_in_both_codes(tmp_path: Path) -> None:
     calls = dict(re.findall(r'surfaceControl\(mesh, "(\w+)", [^,]+, [^,]+, (\d+), ', macro))
     assert calls["front_wing"] == "0" and calls["rear_wing"] == "0"
     assert {n: int(calls[n]) for n in foam} == foam
+    # the mesh mover's medial-axis walk is limited only when some walls are bare (snappyHexMeshDict.j2)
+    assert re.search(r"walls without layers \(front_wing, rear_wing\)(?:.*\n){1,6}?\s+nMedialAxisIter 10;", snappy)
+
+
+def test_medial_axis_limit_only_with_bare_walls(tmp_path: Path) -> None:
+    # every wall layered (coarse's wings): no nMedialAxisIter, the mover as OpenFOAM's default
+    import yaml
+
+    from cfdsetup.case import prepare_case, write_case
+    from cfdsetup.config import CaseConfig
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": "coarse"}}
+    out = write_case(prepare_case(CaseConfig.from_mapping(raw, CASES.resolve())), tmp_path / "c", previews=False)
+    snappy = (out / "openfoam" / "system" / "snappyHexMeshDict").read_text()
+    assert re.search(r"\n\s+front_wing\n\s+\{\n\s+nSurfaceLayers [1-9]", snappy)
+    assert "nMedialAxisIter" not in snappy
