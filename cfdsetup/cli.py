@@ -225,8 +225,9 @@ def results_main(argv: Sequence[str] | None = None) -> int:
                   f"{'OK' if t.get('checkmesh_ok') else 'FAILED'}"
                   + (f", layer quality {t['layer_quality']}" if t.get("layer_quality") else ""))
         if t.get("yplus_average"):
+            bare = set(t.get("unlayered_parts", ()))
             print("  y+ average (target 40, wall-function band 30-100): "
-                  + ", ".join(f"{n} {v:.0f}" for n, v in t["yplus_average"].items()))
+                  + ", ".join(f"{n} {v:.0f}" + (" (no layers)" if n in bare else "") for n, v in t["yplus_average"].items()))
         if res["radiators"]:
             print("  radiators (mean core velocity front to back; dp and force: Darcy-Forchheimer at that velocity; the "
                   "car's wall forces above exclude them)")

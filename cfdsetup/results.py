@@ -395,4 +395,6 @@ def summarize(case_dir: Path, tail_fraction: float = 0.2, crit: ConvergenceCrite
     yp = read_yplus(case_dir)
     if yp:
         out["yplus_average"] = {p: d["average"] for p, d in yp.items()}
+    # walls csm meshed without prism layers (the wings from medium up): their y+ is the snapped cell's
+    out["unlayered_parts"] = sorted(n for n, d in man.get("mesh", {}).get("part_layers", {}).items() if not d["layers"])
     return out

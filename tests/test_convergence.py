@@ -199,3 +199,21 @@ def test_criteria_are_validated() -> None:
         ConvergenceCriteria(band=0.0)
     with pytest.raises(ConfigError, match="min_iterations"):
         ConvergenceCriteria(min_iterations=1)
+
+
+def test_results_mark_the_walls_meshed_without_layers(tmp_path, capsys) -> None:
+    # the wings are bare from medium up: `csm results` says so beside their y+ (the snapped cell's, not the
+    # y+ 40 stack's), and only for the parts the manifest gives 0 layers
+    from cfdsetup.cli import results_main
+
+    f, m = forces(np.full(400, CLA))
+    case = write_case(tmp_path, f, m)
+    man = MAN | {"mesh": {"part_layers": {"body": {"layers": 3}, "front_wing": {"layers": 0}}}}
+    (tmp_path / "manifest.json").write_text(json.dumps(man))
+    d = case / "postProcessing" / "yPlus" / "0"
+    d.mkdir(parents=True)
+    (d / "yPlus.dat").write_text("# Time patch min max average\n400 body 5 90 41.5\n400 front_wing 20 300 95.2\n")
+    assert summarize(case)["unlayered_parts"] == ["front_wing"]
+    assert results_main([str(tmp_path)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "y+ average" in x)
+    assert line.endswith("body 42, front_wing 95 (no layers)")
