@@ -12,7 +12,10 @@ z = -0.035 m (the demo case's ride height, unrolled) and moves with the air; the
 Near wall (``--near-wall``): ``none`` (the snapped surface cell, nutUSpaldingWallFunction), ``csm`` (the
 stack csm's case gives a wing at 11 m/s: 3 layers from 2.69 mm, expansion 1.25, same layer controls as
 templates/openfoam/snappyHexMeshDict.j2), ``lowre`` (16 layers from 0.025 mm, nutLowReWallFunction:
-y+ ~1-6, the resolved reference). Lift coefficient: per unit span over the wing's total chord (its x extent).
+y+ ~1-6, the resolved reference). ``--slot-levels N`` refines a +-30 mm box around each slot's narrowest point
+to the surface level + N, as the 3-D case's slot zones do (default preset: 10 mm wing cells, 2.5 mm slots:
+``--level 3 --slot-levels 2``; docs/validation.md "Session 7"). Lift coefficient: per unit span over the
+wing's total chord (its x extent).
 """
 
 from __future__ import annotations
@@ -39,7 +42,18 @@ def _write(path: Path, obj: str, body: str, cls: str = "dictionary") -> None:
     path.write_text(HDR.format(cls=cls, obj=obj) + body)
 
 
-def write_case(out: Path, wing: str, level: int, near_wall: str, iterations: int) -> dict[str, float]:
+def slot_centres(secs: list[np.ndarray]) -> list[np.ndarray]:
+    """Each slot's narrowest point: the midpoint of the closest outline points of consecutive elements."""
+    out = []
+    for a, b in zip(secs[:-1], secs[1:], strict=True):
+        d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+        i, j = np.unravel_index(np.argmin(d), d.shape)
+        out.append(0.5 * (a[i] + b[j]))
+    return out
+
+
+def write_case(out: Path, wing: str, level: int, near_wall: str, iterations: int,
+               slot_levels: int = 0) -> dict[str, float]:
     w = democar.FRONT_WING if wing == "front" else democar.REAR_WING
     secs = democar.wing_sections(w)
     pts = np.concatenate(secs)
@@ -63,6 +77,10 @@ boundary (inlet {{ type patch; faces ((1 2 6 5)); }} outlet {{ type patch; faces
     nw = NEAR_WALL[near_wall]
     gap = (f"ggap {{ type searchableBox; min ({x0 - 0.1} -1 {zlo - 0.01}); max ({x1 + 0.05} 1 {z0}); }}" if ground else "")
     gap_r = f"ggap {{ mode inside; levels ((1e15 {level - 1})); }}" if ground else ""
+    if slot_levels:
+        for k, c in enumerate(slot_centres(secs)):
+            gap += f" slot{k} {{ type searchableBox; min ({c[0] - 0.03} -1 {c[1] - 0.03}); max ({c[0] + 0.03} 1 {c[1] + 0.03}); }}"
+            gap_r += f" slot{k} {{ mode inside; levels ((1e15 {level + slot_levels})); }}"
     layers = ("" if nw is None else
               f"layers {{ wing {{ nSurfaceLayers {nw[0]}; }} }} firstLayerThickness {nw[1]}; expansionRatio {nw[2]}; "
               f"minThickness {0.3 * nw[1]};")
@@ -134,7 +152,7 @@ boundaryField {{ inlet {{ {inlet} }} outlet {{ {outlet} }} top {{ {top} }} groun
   front {{ type empty; }} back {{ type empty; }} }}
 """, cls=cls)
     meta = {"chord_m": float(x1 - x0), "q_pa": 0.5 * RHO * V_M_S**2, "span_m": SPAN_M, "wing": wing, "level": level,
-            "surface_cell_m": BG_M / 2**level, "near_wall": near_wall}
+            "surface_cell_m": BG_M / 2**level, "near_wall": near_wall, "slot_levels": slot_levels}
     (out / "meta.json").write_text(json.dumps(meta, indent=1))
     return meta
 
@@ -173,12 +191,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--level", type=int, default=3, help="surface level: 80/2^level mm cells")
     p.add_argument("--near-wall", choices=tuple(NEAR_WALL), default="csm")
     p.add_argument("--iterations", type=int, default=1500)
+    p.add_argument("--slot-levels", type=int, default=0, help="slot boxes at the surface level + this (0: none)")
     p.add_argument("--run", action="store_true")
     a = p.parse_args(argv)
     if a.output.exists():
         print(f"{a.output}: exists (remove it first)", file=sys.stderr)
         return 2
-    meta = write_case(a.output, a.wing, a.level, a.near_wall, a.iterations)
+    meta = write_case(a.output, a.wing, a.level, a.near_wall, a.iterations, a.slot_levels)
     if a.run:
         run(a.output)
         print(json.dumps(meta | lift(a.output)))
