@@ -130,11 +130,17 @@ def summary_text(ctx: CaseContext) -> str:
             add(f"  {fz.name:<16} fan disc {1000 * fz.axes.thickness_m:.0f} mm, {fz.axes.face_area_m2:.4f} m2, {state}")
     add("")
     m = cfg.mesh
-    add(f"Mesh (preset {m.preset}, background cell {1000 * m.background_cell_m:.0f} mm, {m.layers} layers)")
+    add(f"Mesh (preset {m.preset}, background cell {1000 * m.background_cell_m:.0f} mm, layered walls get >= {m.layers} prism layers)")
+    from .numerics import case_part_layers
+
+    stacks = case_part_layers(ctx)
     for p in ctx.parts:
         lo = getattr(p, "level_min", None)
         lv = f"{lo}-{p.level}" if lo is not None and lo != p.level else f"{p.level}"
-        add(f"  {p.name:<16} level {lv:<5} surface cell {1000 * m.background_cell_m / 2**p.level:6.1f} mm")
+        n = stacks[p.name].n_layers if p.name in stacks else None
+        lay = ("" if n is None else f", {n} prism layers" if n else
+               ", no prism layers" + (" (mesh.aero_layers false)" if p.role == "aero" and not m.aero_layers else ""))
+        add(f"  {p.name:<16} level {lv:<5} surface cell {1000 * m.background_cell_m / 2**p.level:6.1f} mm{lay}")
     est = estimated_cells(ctx)
     add(f"  estimated cells ~{est['total'] / 1e6:.2f} M (rough upper estimate: background {est['background'] / 1e6:.2f} M, "
         f"refinement regions {est['refinement_regions'] / 1e6:.2f} M, surfaces {est['surfaces'] / 1e6:.2f} M)")

@@ -420,3 +420,28 @@ def test_aero_layers_must_be_a_boolean() -> None:
     raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"aero_layers": "yes please"}}
     with pytest.raises(ConfigError, match="aero_layers"):
         CaseConfig.from_mapping(raw, CASES.resolve())
+
+
+@pytest.mark.parametrize("preset", ["coarse", "default"])
+def test_summary_says_which_walls_get_layers(preset) -> None:
+    # summary.txt: each wall's prism layer count as both solvers get it (numerics.case_part_layers), and a bare
+    # wing says why (the preset's mesh.aero_layers)
+    import re
+
+    import yaml
+
+    from cfdsetup.case import prepare_case
+    from cfdsetup.config import CaseConfig
+    from cfdsetup.numerics import case_part_layers
+    from cfdsetup.summary import summary_text
+
+    from .conftest import CASES
+
+    raw = yaml.safe_load((CASES / "skidpad.yaml").read_text()) | {"mesh": {"preset": preset}}
+    ctx = prepare_case(CaseConfig.from_mapping(raw, CASES.resolve()))
+    text, stacks = summary_text(ctx), case_part_layers(ctx)
+    for name in ("body", "front_wing", "rear_wing", "wheel_FL"):
+        line = next(x for x in text.splitlines() if re.match(rf"\s+{name}\s+level ", x))
+        n = stacks[name].n_layers
+        assert line.endswith(f", {n} prism layers" if n else ", no prism layers (mesh.aero_layers false)"), line
+    assert (stacks["front_wing"].n_layers > 0) is (preset == "coarse")
