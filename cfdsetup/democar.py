@@ -97,10 +97,11 @@ FRONT_WING = WingDesign(
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0)
 REAR_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=6.0),
-              Element(naca="4412", chord_m=0.18, incidence_deg=26.0),
-              Element(naca="4412", chord_m=0.13, incidence_deg=46.0)),
-    le_x_m=-1.44, bottom_z_m=0.765, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
+    elements=(Element(naca="6412", chord_m=0.33, incidence_deg=5.0),
+              Element(naca="4412", chord_m=0.22, incidence_deg=27.0),
+              Element(naca="4412", chord_m=0.16, incidence_deg=46.0),
+              Element(naca="4412", chord_m=0.12, incidence_deg=64.0)),
+    le_x_m=-1.328, bottom_z_m=0.730, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
     endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=None)
 
 

@@ -75,7 +75,7 @@ def test_naca4_section_area_and_camber() -> None:
 @pytest.mark.parametrize("wing", [FRONT_WING, REAR_WING], ids=["front", "rear"])
 def test_wing_slots(wing) -> None:
     secs = wing_sections(wing)
-    assert len(secs) == 3
+    assert len(secs) == len(wing.elements) >= 3  # multi-element: front 3, rear 4
     for a, b in itertools.pairwise(secs):
         # the bisection places each flap at the requested slot gap to 0.1 mm (60 halvings of 0.3 m
         # are exact; the polygon distance is what was bisected on)
@@ -287,7 +287,9 @@ def test_slot_zones_cover_each_slot_and_follow_the_floor_line() -> None:
 
     zones = build_demo_slot_zones(VEH, 0.03, 0.045)  # unequal ride heights: the zones must shear like the wings
     parts = build_demo_car(VEH, 0.03, 0.045, SINK)
-    assert sorted(zones) == ["slot_front_wing_1", "slot_front_wing_2", "slot_rear_wing_1", "slot_rear_wing_2"]
+    # one zone per slot: the front wing's 3 elements have 2, the rear wing's 4 have 3
+    assert sorted(zones) == ["slot_front_wing_1", "slot_front_wing_2", "slot_rear_wing_1", "slot_rear_wing_2",
+                             "slot_rear_wing_3"]
     for wname, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
         secs = wing_sections(w)
         outlines = slot_outlines(w)
@@ -328,7 +330,7 @@ def test_slot_zones_in_the_case_levels_and_pose(tmp_path) -> None:
            "openfoam": {"formulation": "srf", "iterations": 10}}
     ctx = prepare_case(CaseConfig.from_mapping(raw, CASES))
     slots = {z.name: z for z in ctx.zones if z.name.startswith("slot_")}
-    assert len(slots) == 4
+    assert len(slots) == len(FRONT_WING.elements) - 1 + len(REAR_WING.elements) - 1 == 5
     fw = next(p for p in ctx.parts if p.name == "front_wing")
     assert {z.level for z in slots.values()} == {fw.level + 2}
     design = ctx.cad.zones["slot_front_wing_1"][1]

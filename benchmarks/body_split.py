@@ -1,0 +1,135 @@
+"""Where a part's lift comes from: the pressure force on one wall patch split by region (diagnostic).
+
+Reads a finished csm OpenFOAM case (ASCII polyMesh and the latest reconstructed time), integrates the
+pressure force on one patch face by face, and splits it into the underside (faces whose outward normal
+points down, below ``--underside-max-z``) ahead of and behind a station along the car, and the rest.
+Along-car stations come from the manifest's wheel centres (origin at the front axle, +forward), so the
+split works in the lab frame of a turn or a straight case alike.
+
+    python benchmarks/body_split.py runs/s8/medium            # the body, diffuser kink at -1.07 m
+    python benchmarks/body_split.py runs/s8/medium --patch rear_wing --underside-max-z 2
+
+Only the pressure part (the forces function object adds the viscous part, ~1 % of a part's lift here);
+the total is printed next to the pressure sum of the whole patch so the split can be checked against
+postProcessing/forces_<patch>. CLA is -F_z / q with q = 1/2 rho V^2 at the case's reference speed
+(kinematic p times the case's rhoInf).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+
+def _body(text: str) -> str:
+    """The outermost list's contents of an ASCII OpenFOAM file (after the FoamFile header)."""
+    text = re.sub(r"//.*", "", text)
+    head = text.index("FoamFile")
+    start = text.index("}", head) + 1
+    m = re.search(r"\n\s*(\d+)\s*\n\s*\(", text[start:])
+    if m is None:
+        raise ValueError("no list found")
+    i0 = start + m.end()
+    return text[i0:text.rindex(")")]
+
+
+def read_points(path: Path) -> np.ndarray:
+    return np.array(re.sub(r"[()]", " ", _body(path.read_text())).split(), dtype=float).reshape(-1, 3)
+
+
+def read_faces(path: Path) -> list[np.ndarray]:
+    return [np.array(m.group(2).split(), dtype=np.int64)
+            for m in re.finditer(r"(\d+)\(([^)]*)\)", _body(path.read_text()))]
+
+
+def read_patch(boundary: Path, name: str) -> tuple[int, int]:
+    text = boundary.read_text()
+    m = re.search(rf"\n\s*{re.escape(name)}\s*\{{([^}}]*)\}}", text)
+    if m is None:
+        raise SystemExit(f"patch {name!r} not in {boundary}")
+    n = int(re.search(r"nFaces\s+(\d+)", m.group(1)).group(1))  # type: ignore[union-attr]
+    s = int(re.search(r"startFace\s+(\d+)", m.group(1)).group(1))  # type: ignore[union-attr]
+    return s, n
+
+
+def read_patch_field(path: Path, patch: str, n: int) -> np.ndarray:
+    text = re.sub(r"//.*", "", path.read_text())
+    bf = text[text.index("boundaryField"):]
+    m = re.search(rf"\n\s*{re.escape(patch)}\s*\{{", bf)
+    if m is None:
+        raise SystemExit(f"patch {patch!r} not in {path}")
+    block = bf[m.end():]
+    block = block[:block.index("}")]
+    u = re.search(r"value\s+uniform\s+([-+\deE.]+)", block)
+    if u:
+        return np.full(n, float(u.group(1)))
+    lm = re.search(r"nonuniform\s+List<scalar>\s*(\d+)\s*\(([^)]*)\)", block)
+    if lm is None:
+        raise SystemExit(f"no value for {patch} in {path}")
+    return np.array(lm.group(2).split(), dtype=float)
+
+
+def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Area vectors (as OpenFOAM: right-hand rule on the face's point order) and centroids (fan average)."""
+    sf = np.zeros((len(faces), 3))
+    cf = np.zeros((len(faces), 3))
+    for i, f in enumerate(faces):
+        p = points[f]
+        c0 = p.mean(axis=0)
+        a = np.cross(p - c0, np.roll(p, -1, axis=0) - c0)
+        sf[i] = 0.5 * a.sum(axis=0)
+        cf[i] = c0
+    return sf, cf
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("case", type=Path, help="csm case directory (holds manifest.json and openfoam/)")
+    ap.add_argument("--patch", default="body")
+    ap.add_argument("--underside-max-z", type=float, default=0.25, help="underside faces lie below this [m]")
+    ap.add_argument("--kink-m", type=float, default=-1.07, help="along-car station splitting the underside [m]")
+    ap.add_argument("--bin-m", type=float, default=0.1, help="bin width of the along-car table [m]")
+    a = ap.parse_args(argv)
+    man = json.loads((a.case / "manifest.json").read_text())
+    foam = a.case / "openfoam"
+    times = sorted((d for d in foam.iterdir() if re.fullmatch(r"\d+(\.\d+)?", d.name) and (d / "p").exists()
+                    and d.name != "0"), key=lambda d: float(d.name))
+    if not times:
+        raise SystemExit(f"{foam}: no reconstructed time with a p field")
+    t = times[-1]
+    mesh = foam / "constant" / "polyMesh"
+    start, n = read_patch(mesh / "boundary", a.patch)
+    faces = read_faces(mesh / "faces")[start:start + n]
+    sf, cf = face_vectors(read_points(mesh / "points"), faces)
+    p = read_patch_field(t / "p", a.patch, n)
+    rho = float(man["reference"]["air_density_kg_m3"])
+    q = float(man["reference"]["dynamic_pressure_pa"])  # CLA = -F_z / q [m^2], whatever the reference area
+    w = {k: np.array(v["origin_m"], dtype=float) for k, v in man["wheels"].items()}
+    front = 0.5 * (w["wheel_FL"] + w["wheel_FR"])
+    rear = 0.5 * (w["wheel_RL"] + w["wheel_RR"])
+    ex = (front - rear) / np.linalg.norm(front - rear)
+    s = (cf - front) @ ex
+    f = rho * p[:, None] * sf  # boundary Sf points out of the fluid (into the part): force on the part
+    cla = -f[:, 2] / q
+    n_hat = sf / np.linalg.norm(sf, axis=1)[:, None]
+    under = (n_hat[:, 2] > 0.5) & (cf[:, 2] < a.underside_max_z)  # into the part = up: a downward-facing face
+    print(f"{a.case} patch {a.patch} at time {t.name}: {n} faces, pressure CLA {cla.sum():+.3f} m^2")
+    for name, m in (("underside ahead of the kink", under & (s >= a.kink_m)),
+                    ("underside behind the kink", under & (s < a.kink_m)), ("everything else", ~under)):
+        print(f"  {name:30s} {cla[m].sum():+.3f} m^2  ({m.sum()} faces, {np.abs(sf[m]).sum(axis=0)[2]:.3f} m^2 plan)")
+    print(f"  underside Cp along the car (s from the front axle, bins of {a.bin_m} m; Cp area-weighted):")
+    edges = np.arange(np.floor(s[under].min() / a.bin_m), np.ceil(s[under].max() / a.bin_m) + 1) * a.bin_m
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        m = under & (s >= lo) & (s < hi)
+        if m.any():
+            area = sf[m, 2].sum()
+            print(f"    s {lo:+.2f}..{hi:+.2f} m: Cp {np.sum(p[m] * sf[m, 2]) / area * rho / q:+.3f}, "
+                  f"CLA {cla[m].sum():+.3f}, min gap {cf[m, 2].min() * 1000:.0f} mm")
+
+
+if __name__ == "__main__":
+    main()
