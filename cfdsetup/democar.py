@@ -15,7 +15,7 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
   strakes and two fences);
 - ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps outboard of the nose) and
   two endplates;
-- ``rear_wing`` (aero): three elements (NACA 6412 main, two NACA 4412 flaps) and two endplates;
+- ``rear_wing`` (aero): four elements (NACA 6412 main, three NACA 4412 flaps) and two endplates;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
 

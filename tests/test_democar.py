@@ -202,7 +202,7 @@ def test_fsae_envelope(car) -> None:
     assert rear[:, 2].max() <= 1.200  # T.7.7
     body = car["body"][1].vertices
     assert np.abs(body[:, 1]).max() <= out_front  # between the axles: inside the tyres' outer faces
-    # plausible sizes: front wing span 1.3 m, rear 0.92 m, rear wing top ~1.07 m (Formula Student
+    # plausible sizes: front wing span 1.3 m, rear 0.92 m, rear wing top ~1.19 m (Formula Student
     # cars with a full package run 1.2-1.4 m front and 0.9-1.1 m rear spans)
     assert np.ptp(fw[:, 1]) == pytest.approx(1.304, abs=1e-9)
     assert np.ptp(rear[:, 1]) == pytest.approx(0.916, abs=1e-9)
