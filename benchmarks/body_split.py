@@ -56,7 +56,8 @@ def read_patch(boundary: Path, name: str) -> tuple[int, int]:
     return s, n
 
 
-def read_patch_field(path: Path, patch: str, n: int) -> np.ndarray:
+def read_patch_field(path: Path, patch: str, n: int, owner: np.ndarray) -> np.ndarray:
+    """The patch's face values; a zeroGradient patch (no ``value`` written) takes its cells' values."""
     text = re.sub(r"//.*", "", path.read_text())
     bf = text[text.index("boundaryField"):]
     m = re.search(rf"\n\s*{re.escape(patch)}\s*\{{", bf)
@@ -68,9 +69,13 @@ def read_patch_field(path: Path, patch: str, n: int) -> np.ndarray:
     if u:
         return np.full(n, float(u.group(1)))
     lm = re.search(r"nonuniform\s+List<scalar>\s*(\d+)\s*\(([^)]*)\)", block)
-    if lm is None:
+    if lm is not None:
+        return np.array(lm.group(2).split(), dtype=float)
+    if "zeroGradient" not in block:
         raise SystemExit(f"no value for {patch} in {path}")
-    return np.array(lm.group(2).split(), dtype=float)
+    internal = text[text.index("internalField"):text.index("boundaryField")]
+    cells = np.array(internal[internal.index("(") + 1:internal.rindex(")")].split(), dtype=float)
+    return cells[owner]
 
 
 def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -105,7 +110,8 @@ def main(argv: list[str] | None = None) -> None:
     start, n = read_patch(mesh / "boundary", a.patch)
     faces = read_faces(mesh / "faces")[start:start + n]
     sf, cf = face_vectors(read_points(mesh / "points"), faces)
-    p = read_patch_field(t / "p", a.patch, n)
+    owner = np.array(_body((mesh / "owner").read_text()).split(), dtype=np.int64)[start:start + n]
+    p = read_patch_field(t / "p", a.patch, n, owner)
     rho = float(man["reference"]["air_density_kg_m3"])
     q = float(man["reference"]["dynamic_pressure_pa"])  # CLA = -F_z / q [m^2], whatever the reference area
     w = {k: np.array(v["origin_m"], dtype=float) for k, v in man["wheels"].items()}
