@@ -90,17 +90,15 @@ class WingDesign:
 #: wing's first design (4/16/28 deg, flaps 0.17/0.12 m) met it 10.6 and 6.9 deg low, its flaps carried
 #: almost nothing (medium skidpad: front wing CLA 0.43); 3/23/40 deg with 0.14/0.09 m flaps (to stay
 #: under the 250 mm height limit) gives 0.56 (docs/validation.md). The rear wing's mismatch is -2.6/+1.1.
-#: Session 8 (2-D sections, benchmarks/wing2d.py at default's 10 mm cells, bare, slots refined): a 0.38 m main
-#: element at 1 deg, the flaps turned with it (21/38 deg), leading edge 15 mm further forward (T.7.5's 700 mm
-#: less 3 mm), carries 40 % more lift per span than 0.30 m at 3 deg (Cl x chord 2.23 against 1.58 m; 0.30 m at
-#: 5 deg: 1.25, the main element in ground effect does not want incidence; 0.37 m with the old leading edge: 1.95)
-#: at the same height (top 190 mm above the ride-height line: T.7.7's 250 mm with the endplates). 0.40 m gave
-#: 2.29 but came within 41 mm of the nose (test_parts_do_not_touch wants 50).
+#: Session 8 tried a 0.38 m main element at 1 deg (flaps 21/38 deg, leading edge 15 mm forward): its 2-D
+#: section (benchmarks/wing2d.py, default's 10 mm cells, bare, slot-refined) lifts 40 % more per span, but the
+#: 3-D wing on the medium skidpad gave 11 % less (front wing CLA 0.674 at 690 its, not converged, against 0.760; balance 0.27 against
+#: 0.33; docs/validation.md "Session 8"): the 2-D section does not rank front wings, and the design stays.
 FRONT_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.38, incidence_deg=1.0),
-              Element(naca="4412", chord_m=0.14, incidence_deg=21.0),
-              Element(naca="4412", chord_m=0.09, incidence_deg=38.0)),
-    le_x_m=0.895, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
+    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=3.0),
+              Element(naca="4412", chord_m=0.14, incidence_deg=23.0),
+              Element(naca="4412", chord_m=0.09, incidence_deg=40.0)),
+    le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0)
 REAR_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.33, incidence_deg=5.0),
