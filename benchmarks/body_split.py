@@ -74,6 +74,9 @@ def read_patch_field(path: Path, patch: str, n: int, owner: np.ndarray) -> np.nd
     if "zeroGradient" not in block:
         raise SystemExit(f"no value for {patch} in {path}")
     internal = text[text.index("internalField"):text.index("boundaryField")]
+    u = re.match(r"internalField\s+uniform\s+([-+\deE.]+)", internal)
+    if u:
+        return np.full(n, float(u.group(1)))
     cells = np.array(internal[internal.index("(") + 1:internal.rindex(")")].split(), dtype=float)
     return cells[owner]
 

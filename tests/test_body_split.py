@@ -1,0 +1,70 @@
+"""benchmarks/body_split.py (the diagnostic docs/validation.md's session 8 body split comes from) against
+closed-form answers on a one-cell OpenFOAM case written here."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("body_split", ROOT / "benchmarks" / "body_split.py")
+assert _spec and _spec.loader
+bs = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bs)
+
+HDR = "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class %s;\n    object %s;\n}\n"
+# unit cube cell, z from 0.01 to 1.01 (a ground gap below); faces ordered as OpenFOAM wants them for a
+# boundary: right-hand rule gives the normal out of the fluid. Face 0 is the top (z = 1.01): it is the patch
+# "body" (a part above the cell, its lower face), the other five are "rest".
+PTS = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+FACES = [(4, 5, 6, 7), (0, 3, 2, 1), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+
+
+def _write_case(root: Path, p_body: str, p_internal: str) -> Path:
+    mesh = root / "openfoam" / "constant" / "polyMesh"
+    mesh.mkdir(parents=True)
+    pts = "\n".join(f"({x} {y} {z + 0.01})" for x, y, z in PTS)
+    (mesh / "points").write_text(HDR % ("vectorField", "points") + f"\n8\n(\n{pts}\n)\n")
+    fcs = "\n".join(f"4({' '.join(map(str, f))})" for f in FACES)
+    (mesh / "faces").write_text(HDR % ("faceList", "faces") + f"\n6\n(\n{fcs}\n)\n")
+    (mesh / "owner").write_text(HDR % ("labelList", "owner") + "\n6\n(\n0\n0\n0\n0\n0\n0\n)\n")
+    (mesh / "boundary").write_text(HDR % ("polyBoundaryMesh", "boundary") + "\n2\n(\n"
+                                   "    body\n    {\n        type wall;\n        nFaces 1;\n        startFace 0;\n    }\n"
+                                   "    rest\n    {\n        type wall;\n        nFaces 5;\n        startFace 1;\n    }\n)\n")
+    t = root / "openfoam" / "100"
+    t.mkdir()
+    (t / "p").write_text(HDR % ("volScalarField", "p") + f"dimensions [0 2 -2 0 0 0 0];\ninternalField {p_internal};\n"
+                         f"boundaryField\n{{\n    body\n    {{\n{p_body}\n    }}\n"
+                         "    rest\n    {\n        type zeroGradient;\n    }\n}\n")
+    wheels = {n: {"origin_m": [0.0, y, 0.2]} for n, y in
+              (("wheel_FL", 1.5), ("wheel_FR", 1.5), ("wheel_RL", 0.0), ("wheel_RR", 0.0))}
+    (root / "manifest.json").write_text(json.dumps({"reference": {"air_density_kg_m3": 1.2, "dynamic_pressure_pa": 60.0},
+                                                    "wheels": wheels}))
+    return root
+
+
+def test_face_vectors_of_a_closed_cell() -> None:
+    sf, cf = bs.face_vectors(np.array(PTS, dtype=float), [np.array(f) for f in FACES])
+    assert np.linalg.norm(sf, axis=1) == pytest.approx(np.ones(6), abs=1e-15)  # unit faces
+    assert sf.sum(axis=0) == pytest.approx(np.zeros(3), abs=1e-15)  # a closed surface's area vectors cancel
+    assert sf[0] == pytest.approx([0.0, 0.0, 1.0]) and cf[0] == pytest.approx([0.5, 0.5, 1.0])
+
+
+@pytest.mark.parametrize("p_body, p_internal, p_face", [
+    ("        type fixedValue;\n        value uniform -10;", "uniform 3", -10.0),  # the face's own value
+    ("        type zeroGradient;", "nonuniform List<scalar> 1(-7.5)", -7.5),  # zeroGradient: the cell's value
+    ("        type zeroGradient;", "uniform -4", -4.0),
+])
+def test_underside_lift_is_the_closed_form(tmp_path, capsys, p_body, p_internal, p_face) -> None:
+    case = _write_case(tmp_path / "c", p_body, p_internal)
+    bs.main([str(case), "--underside-max-z", "2", "--kink-m", "-5"])
+    out = capsys.readouterr().out
+    # the body's lower face (area 1 m^2, normal out of the fluid +z): F_z = rho p S_z, CLA = -F_z / q
+    cla = -1.2 * p_face * 1.0 / 60.0
+    assert f"pressure CLA {cla:+.3f} m^2" in out
+    assert f"underside ahead of the kink    {cla:+.3f} m^2  (1 faces" in out
+    assert "everything else                +0.000 m^2  (0 faces" in out
