@@ -31,10 +31,11 @@ def test_ci_sweep_build_run_collect(tmp_path, capsys) -> None:
     assert collect_main([str(out)]) == 0
     df = read_aeromap_table(out)
     assert list(df["name"]) == ["c_v10", "c_v11"]
-    assert (df["iterations"] == 10).all()
+    assert (df["iterations"] == 20).all()
     for k in ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "cop_from_front_axle_m", "yaw_moment_nm",
               "roll_moment_nm"):
         assert all(math.isfinite(x) for x in df[k]), k
-    # drag is a force against the motion: positive and of a car's size even after 10 iterations
+    # drag is a force against the motion: positive and of a car's size once past the start-up transient (the
+    # tail mean of 10 iterations was not: the 10 m/s case's drag swings 3.2 -> -4.4 -> +1.8 m2 over them)
     assert (df["cda_m2"] > 0.3).all() and (df["cda_m2"] < 5.0).all()
     assert (out / "plots" / "coefficients_vs_speed.png").is_file()
