@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cfdsetup.foamio import latest_time
+
 
 def _body(text: str) -> str:
     """The outermost list's contents of an ASCII OpenFOAM file (after the FoamFile header)."""
@@ -104,11 +106,9 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     man = json.loads((a.case / "manifest.json").read_text())
     foam = a.case / "openfoam"
-    times = sorted((d for d in foam.iterdir() if re.fullmatch(r"\d+(\.\d+)?", d.name) and (d / "p").exists()
-                    and d.name != "0"), key=lambda d: float(d.name))
-    if not times:
-        raise SystemExit(f"{foam}: no reconstructed time with a p field")
-    t = times[-1]
+    t = latest_time(foam)
+    if not (t / "p").is_file():
+        raise SystemExit(f"{t}: no p field (reconstructPar -latestTime first)")
     mesh = foam / "constant" / "polyMesh"
     start, n = read_patch(mesh / "boundary", a.patch)
     faces = read_faces(mesh / "faces")[start:start + n]

@@ -92,8 +92,9 @@ class WingDesign:
 #: under the 250 mm height limit) gives 0.56 (docs/validation.md). The rear wing's mismatch is -2.6/+1.1.
 #: Session 8 tried a 0.38 m main element at 1 deg (flaps 21/38 deg, leading edge 15 mm forward): its 2-D
 #: section (benchmarks/wing2d.py, default's 10 mm cells, bare, slot-refined) lifts 40 % more per span, but the
-#: 3-D wing on the medium skidpad gave 11 % less (front wing CLA 0.674 at 690 its, not converged, against 0.760; balance 0.27 against
-#: 0.33; docs/validation.md "Session 8"): the 2-D section does not rank front wings, and the design stays.
+#: 3-D wing on the medium skidpad gave 11 % less (front wing CLA 0.675 at 696 its, not converged, against 0.760;
+#: balance 0.27 against 0.33; docs/validation.md "Session 8"): the 2-D section does not rank front wings, and the
+#: design stays.
 FRONT_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.30, incidence_deg=3.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=23.0),
