@@ -12,6 +12,7 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -36,6 +37,24 @@ _POLL_S = 0.1
 
 def openfoam_available() -> bool:
     return shutil.which("blockMesh") is not None and shutil.which("simpleFoam") is not None
+
+
+_TIME_DIR = re.compile(r"[0-9]*\.?[0-9]+(e[+-]?[0-9]+)?")
+
+
+def solver_results(case_dir: Path) -> list[str]:
+    """Solver output in an OpenFOAM case folder that a new Allrun would replace, relative paths, sorted.
+
+    Time folders other than 0 (at the top and in ``processor*``) and ``postProcessing``: what
+    Allrun's own guard looks for (it stops rather than delete them; ``CSM_OVERWRITE=1`` overrides).
+    """
+    case_dir = Path(case_dir)
+    out = ["postProcessing"] if (case_dir / "postProcessing").exists() else []
+    for d in [case_dir, *sorted(case_dir.glob("processor*"))]:
+        for t in d.iterdir() if d.is_dir() else ():
+            if t.is_dir() and _TIME_DIR.fullmatch(t.name) and float(t.name) != 0.0:
+                out.append(str(t.relative_to(case_dir)))
+    return sorted(out)
 
 
 def check_timeout(timeout_s: Any, name: str = "--timeout-s") -> float | None:
@@ -92,6 +111,10 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
              cancel: threading.Event | None = None, grace_s: float = GRACE_S) -> dict[str, Any]:
     """Run ``case_dir/Allrun NP``; write ``csm_status.json``.
 
+    A case that already has solver results (:func:`solver_results`: a finished, failed or timed-out
+    run) is refused with a ConfigError, unless the environment has ``CSM_OVERWRITE=1``: csm never
+    deletes a user's solution.
+
     Parameters
     ----------
     case_dir : path
@@ -119,6 +142,11 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
     allrun = case_dir / "Allrun"
     if not allrun.is_file():
         raise ConfigError(f"{case_dir}: no Allrun (not an OpenFOAM case written by csm case)")
+    found = solver_results(case_dir)
+    if found and os.environ.get("CSM_OVERWRITE") != "1":
+        shown = ", ".join(found[:6]) + (f" and {len(found) - 6} more" if len(found) > 6 else "")
+        raise ConfigError(f"{case_dir}: already has solver results ({shown}); csm does not run a case over them. "
+                          "Copy them elsewhere, or delete them with its ./Allclean, or set CSM_OVERWRITE=1 to replace them")
     if not openfoam_available():
         raise ConfigError("OpenFOAM not found on PATH (Debian: apt-get install openfoam)")
     command = ["sh", str(allrun), str(n_procs)]

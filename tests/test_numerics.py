@@ -367,6 +367,69 @@ def test_allrun_meshes_again_with_strict_layer_quality_after_inverted_cells(tmp_
     assert json.loads((of / "csm_mesh_report.json").read_text())["layer_quality"] == "relaxed"
 
 
+def _with_results(of):
+    """Give an OpenFOAM case folder a user's solver output: a force history and a decomposed solution."""
+    (of / "postProcessing" / "forces_car" / "0").mkdir(parents=True)
+    (of / "postProcessing" / "forces_car" / "0" / "force.dat").write_text("# Time total\n300 (1 2 3)\n")
+    (of / "processor1" / "300").mkdir(parents=True)
+    (of / "processor1" / "300" / "U").write_text("hours of solving\n")
+    (of / "processor1" / "0").mkdir()  # decomposed initial fields: not results
+
+
+def test_allrun_stops_before_deleting_solver_results(tmp_path, demo_openfoam_case) -> None:
+    # "solver results a user already has are never deleted by csm": Allrun used to start with
+    # rm -rf processor* postProcessing, so running it again on a solved (or timed-out) case lost the run
+    import os
+    import shutil
+
+    of = tmp_path / "openfoam"
+    shutil.copytree(demo_openfoam_case, of, symlinks=True)
+    _with_results(of)
+    _fake_openfoam(tmp_path / "bin", CHECK_OK)
+    calls = tmp_path / "calls"
+    env = dict(os.environ, PATH=f"{tmp_path / 'bin'}:{os.environ['PATH']}", CSM_FAKE_CALLS=str(calls),
+               PYTHON=sys.executable, WM_PROJECT_DIR="/nonexistent")
+    env.pop("CSM_OVERWRITE", None)
+    r = subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 3, r.stderr
+    assert "already has solver results: postProcessing processor1/300" in r.stderr, r.stderr
+    assert "CSM_OVERWRITE=1 ./Allrun 1 mesh" in r.stderr
+    assert not calls.exists()  # nothing ran
+    assert (of / "processor1" / "300" / "U").read_text() == "hours of solving\n"
+    assert (of / "postProcessing" / "forces_car" / "0" / "force.dat").is_file()
+    # asked for explicitly, Allrun replaces them
+    r = subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env | {"CSM_OVERWRITE": "1"}, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert calls.read_text().splitlines()[0] == "blockMesh "
+    assert not (of / "processor1").exists() and not (of / "postProcessing").exists()
+
+
+def test_run_case_refuses_a_case_with_solver_results(tmp_path, monkeypatch) -> None:
+    # csm run / csm sweep run say so before Allrun starts (a sweep marks the case failed with the message)
+    import cfdsetup.run as run
+    from vehdyn.errors import ConfigError
+
+    of = tmp_path / "openfoam"
+    of.mkdir()
+    (of / "Allrun").write_text("touch ran\n")
+    assert run.solver_results(of) == []
+    _with_results(of)
+    (of / "1e-05").mkdir()  # a time folder however it is written
+    (of / "0.orig").mkdir()
+    assert run.solver_results(of) == ["1e-05", "postProcessing", "processor1/300"]
+    monkeypatch.delenv("CSM_OVERWRITE", raising=False)
+    monkeypatch.setattr(run, "openfoam_available", lambda: True)
+    with pytest.raises(ConfigError, match=r"already has solver results \(1e-05, postProcessing, processor1/300\)"):
+        run.run_case(of)
+    assert not (of / "ran").exists()
+    # CSM_OVERWRITE=1 lets it through to the next check
+    monkeypatch.setenv("CSM_OVERWRITE", "1")
+    monkeypatch.setattr(run, "openfoam_available", lambda: False)
+    with pytest.raises(ConfigError, match="OpenFOAM not found"):
+        run.run_case(of)
+
+
 @pytest.mark.parametrize("aero_layers", [False, True])
 def test_wings_get_layers_only_when_asked(aero_layers) -> None:
     # mesh.aero_layers: off, aero parts (wings) get no prism layers; on, the same per-part rule as every
