@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cfdsetup.democar import DIFFUSER_KINK_X_M
 from cfdsetup.foamio import latest_time
 
 
@@ -101,7 +102,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("case", type=Path, help="csm case directory (holds manifest.json and openfoam/)")
     ap.add_argument("--patch", default="body")
     ap.add_argument("--underside-max-z", type=float, default=0.25, help="underside faces lie below this [m]")
-    ap.add_argument("--kink-m", type=float, default=-1.07, help="along-car station splitting the underside [m]")
+    ap.add_argument("--kink-m", type=float, default=DIFFUSER_KINK_X_M,
+                    help="along-car station splitting the underside [m] (default: the demo car's diffuser kink)")
     ap.add_argument("--bin-m", type=float, default=0.1, help="bin width of the along-car table [m]")
     a = ap.parse_args(argv)
     man = json.loads((a.case / "manifest.json").read_text())

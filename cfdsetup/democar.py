@@ -51,6 +51,7 @@ WHEEL_SEGMENTS = 72  #: facets round a wheel (5 deg)
 RING_POINTS = 48  #: points per body cross-section
 SECTION_POINTS = 40  #: points per airfoil surface (cosine spaced)
 DIFFUSER_ANGLE_DEG = 12.0
+DIFFUSER_KINK_X_M = -1.07  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
 _UNION = OpType.Add
 
 
@@ -333,7 +334,7 @@ def body_solid(wheelbase_m: float) -> Manifold:
     # diffuser ramp with two fences and two strakes a side. Junctions are staggered by >= 10 mm so
     # that no two solids share an edge (no sliver triangles from the unions).
     t = 0.012
-    x0, x1 = -1.07, x_rear - 0.08
+    x0, x1 = DIFFUSER_KINK_X_M, x_rear - 0.08
     xe = x0 - 0.01  # the plate ends 10 mm behind the ramp's start (inside it)
     plan = (CrossSection.square([0.17 - xe, 0.50]).translate([xe, -0.25])  # keel: x in [xe, 0.17]
             + CrossSection.square([-0.30 - xe, 1.20]).translate([xe, -0.60]))  # floor: x in [xe, -0.30]
