@@ -430,6 +430,92 @@ def test_run_case_refuses_a_case_with_solver_results(tmp_path, monkeypatch) -> N
         run.run_case(of)
 
 
+def _continue_env(tmp_path):
+    """Stand-ins for decomposePar, mpirun, the solver and reconstructPar that record their calls."""
+    import os
+
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    for name in ("decomposePar", "mpirun", "SRFSimpleFoam", "reconstructPar", "blockMesh", "snappyHexMesh"):
+        (bin_dir / name).write_text('#!/bin/sh\necho "$(basename "$0") $*" >> "$CSM_FAKE_CALLS"\n')
+        (bin_dir / name).chmod(0o755)
+    calls = tmp_path / "calls"
+    env = dict(os.environ, PATH=f"{bin_dir}:{os.environ['PATH']}", CSM_FAKE_CALLS=str(calls), PYTHON=sys.executable,
+               WM_PROJECT_DIR="/nonexistent")
+    env.pop("CSM_OVERWRITE", None)
+    return env, calls
+
+
+def _solved(tmp_path, demo_openfoam_case, n_proc: int):
+    """A copy of the coarse case as a solved run leaves it: mesh, 300 iterations, forces (decomposed if n_proc)."""
+    import shutil
+
+    of = tmp_path / "openfoam"
+    shutil.copytree(demo_openfoam_case, of, symlinks=True)
+    (of / "constant" / "polyMesh").mkdir()
+    (of / "constant" / "polyMesh" / "faces").write_text("mesh\n")
+    (of / "300").mkdir()
+    (of / "300" / "U").write_text("solution\n")
+    (of / "postProcessing" / "forces_car" / "0").mkdir(parents=True)
+    for i in range(n_proc):
+        (of / f"processor{i}" / "300").mkdir(parents=True)
+    (of / "csm_done").touch()
+    return of
+
+
+@pytest.mark.parametrize("n_proc, np_arg, expected", [
+    (0, "1", ["SRFSimpleFoam "]),
+    (2, "1", ["reconstructPar -newTimes", "SRFSimpleFoam "]),  # the decomposed run's iterations first
+    (2, "2", ["mpirun -np 2 SRFSimpleFoam -parallel", "reconstructPar -latestTime"]),
+    (0, "2", ["decomposePar -latestTime", "mpirun -np 2 SRFSimpleFoam -parallel", "reconstructPar -latestTime"]),
+])
+def test_allrun_continue_goes_on_from_the_latest_iteration(tmp_path, demo_openfoam_case, n_proc, np_arg,
+                                                           expected) -> None:
+    # ./Allrun NP continue [END]: a stopped or finished run carries on (to END) on its own mesh; nothing is
+    # meshed, initialised or deleted (the manual restart every long validation run needed until now)
+    of = _solved(tmp_path, demo_openfoam_case, n_proc)
+    env, calls = _continue_env(tmp_path)
+    r = subprocess.run(["./Allrun", np_arg, "continue", "1500"], cwd=of, env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert calls.read_text().splitlines() == expected
+    cd = (of / "system" / "controlDict").read_text()
+    assert "\nendTime         1500;" in cd and "\nstartFrom       latestTime;" in cd
+    assert (of / "300" / "U").read_text() == "solution\n" and (of / "postProcessing" / "forces_car" / "0").is_dir()
+    assert (of / "log.SRFSimpleFoam.continue1").is_file() and (of / "csm_done").is_file()
+    if np_arg == "2" and n_proc == 0:
+        assert "numberOfSubdomains 2;" in (of / "system" / "decomposeParDict").read_text()
+    # a second continuation keeps the first one's log and leaves endTime alone without END
+    r = subprocess.run(["./Allrun", np_arg, "continue"], cwd=of, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert (of / "log.SRFSimpleFoam.continue2").is_file() and (of / "log.SRFSimpleFoam.continue1").is_file()
+    assert "\nendTime         1500;" in (of / "system" / "controlDict").read_text()
+
+
+@pytest.mark.parametrize("setup, args, message", [
+    ("decomposed for 2", ["4", "continue"], "decomposed for 2 ranks: ./Allrun 2 continue"),
+    ("solved", ["1", "continue", "12a"], "END = '12a': must be a whole number of iterations"),
+    ("meshed only", ["1", "continue"], "no solution to continue from"),
+    ("nothing", ["1", "continue"], "no mesh here"),
+])
+def test_allrun_continue_says_why_it_cannot(tmp_path, demo_openfoam_case, setup, args, message) -> None:
+    import shutil
+
+    if setup == "nothing":
+        of = tmp_path / "openfoam"
+        shutil.copytree(demo_openfoam_case, of, symlinks=True)
+    else:
+        of = _solved(tmp_path, demo_openfoam_case, 2 if setup == "decomposed for 2" else 0)
+        if setup == "meshed only":
+            shutil.rmtree(of / "300")
+    before = (of / "system" / "controlDict").read_text()
+    env, calls = _continue_env(tmp_path)
+    r = subprocess.run(["./Allrun", *args], cwd=of, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and message in r.stderr, r.stderr
+    assert not calls.exists()
+    assert (of / "system" / "controlDict").read_text() == before
+
+
 @pytest.mark.parametrize("aero_layers", [False, True])
 def test_wings_get_layers_only_when_asked(aero_layers) -> None:
     # mesh.aero_layers: off, aero parts (wings) get no prism layers; on, the same per-part rule as every
