@@ -146,7 +146,8 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
     if found and os.environ.get("CSM_OVERWRITE") != "1":
         shown = ", ".join(found[:6]) + (f" and {len(found) - 6} more" if len(found) > 6 else "")
         raise ConfigError(f"{case_dir}: already has solver results ({shown}); csm does not run a case over them. "
-                          "Copy them elsewhere, or delete them with its ./Allclean, or set CSM_OVERWRITE=1 to replace them")
+                          "Carry the run on with its ./Allrun NP continue [END], or copy them elsewhere, or delete them with "
+                          "its ./Allclean, or set CSM_OVERWRITE=1 to replace them")
     if not openfoam_available():
         raise ConfigError("OpenFOAM not found on PATH (Debian: apt-get install openfoam)")
     command = ["sh", str(allrun), str(n_procs)]
