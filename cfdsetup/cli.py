@@ -219,6 +219,10 @@ def results_main(argv: Sequence[str] | None = None) -> int:
                                                         ("balance_front", "balance")) if k + "_unc" in t))
         if not t["converged"]:
             print(f"  verdict: {t['verdict']}")
+            if not t["diverged"]:
+                more = ("the tail mean is usable; more iterations narrow its uncertainty"
+                        if t.get("statistically_steady") else "more iterations may settle it")
+                print(f"  {more}: (cd {res['folder']} && ./Allrun NP continue {t['iterations'] + 500})")
         if t.get("layer_coverage_pct") is not None or t.get("checkmesh_ok") is not None:
             cov = t.get("layer_coverage_pct")
             print(f"  mesh: prism layers on {'?' if cov is None else format(cov, '.1f')} % of the wall faces, checkMesh "

@@ -212,6 +212,8 @@ def test_csm_results_per_part(written, tmp_path, capsys) -> None:
     table = capsys.readouterr().out
     assert "NOT converged (statistically steady) after 400 iterations" in table
     assert "verdict: not converged, but statistically steady" in table and "cla_m2 leaves the ±2 % band" in table
+    assert f"the tail mean is usable; more iterations narrow its uncertainty: (cd {case / 'openfoam'} && ./Allrun NP " \
+           "continue 900)" in table
     unc = float(re.search(r"CLA ±([0-9.eE+-]+)", table).group(1))
     assert unc == pytest.approx(15.0 / q, rel=0.012)  # half range of the 15 N swing (sampled peaks: 1.1 %)
     assert "prism layers on 91.2 % of the wall faces, checkMesh OK, layer quality strict" in table
