@@ -180,7 +180,8 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
         ``p`` (apparent order), ``phi_ext`` (Richardson extrapolation), ``e_a`` (relative change fine to
         medium), ``e_ext`` (relative error of the fine value against phi_ext) and ``gci_fine`` (all
         fractions, not %), ``in_range`` True; None when the convergence is not monotone (e32/e21 <= 0) or
-        the changes vanish; only ``p`` and ``in_range`` False when p lies outside :data:`P_RANGE` (not
+        the changes vanish; ``p`` (negative), ``in_range`` False and ``divergent`` True when the changes grow
+        with refinement; only ``p`` and ``in_range`` False when p lies outside :data:`P_RANGE` (not
         in the asymptotic range: no extrapolation, no GCI).
 
     Notes
@@ -196,6 +197,11 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
     if e21 == 0.0 or e32 == 0.0 or e32 / e21 <= 0.0 or r21 <= 1.0 or r32 <= 1.0:
         return None
     s = 1.0
+    if abs(e32 / e21) < 1.0 and r21 > 1.0 and r32 > 1.0 and math.log(abs(e32 / e21)) / math.log(r21) < 0.0:
+        # the change grows as the mesh is refined (|phi1 - phi2| > |phi2 - phi3|): monotone but diverging. The
+        # absolute value in Celik's p formula would turn this into a positive order and a GCI (a sequence whose
+        # changes double per refinement gave p = 1, GCI 21 %, and an extrapolation further away); none is given
+        return {"p": math.log(abs(e32 / e21)) / math.log(r21), "in_range": False, "divergent": True}
     p = abs(math.log(abs(e32 / e21))) / math.log(r21)
     for _ in range(200):
         q = math.log((r21**p - s) / (r32**p - s))
@@ -205,9 +211,8 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
             break
         p = p_new
     if not P_RANGE[0] <= p <= P_RANGE[1]:
-        # far from the scheme's order (2): the three meshes are not in the asymptotic range (the demo car's
-        # skidpad side area -0.058, -0.057, 0.000 gave p = 90 and a "GCI" of 0.00 %); Richardson's
-        # extrapolation means nothing then
+        # far from the scheme's order (2): the three meshes are not in the asymptotic range (a 0.5 h^6 term gives
+        # p = 6); Richardson's extrapolation means nothing then
         return {"p": p, "in_range": False}
     phi_ext = (r21**p * p1 - p2) / (r21**p - 1.0)
     e_a = abs((p1 - p2) / p1)
@@ -335,6 +340,8 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
                 g = gci([pr[m][k] for m in levels], [pr[m]["cells"] for m in levels]) if len(levels) == 3 else None
                 if g and g["in_range"]:
                     tail = f"{g['p']:.2f} | {g['phi_ext']:.4f} | {100 * g['gci_fine']:.2f}"
+                elif g and g.get("divergent"):
+                    tail = "- | - | diverging (the change grows with refinement)"
                 elif g:
                     tail = f"{g['p']:.3g} | - | p outside {P_RANGE[0]:g}-{P_RANGE[1]:g}: not in the asymptotic range"
                 else:

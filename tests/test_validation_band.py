@@ -32,10 +32,23 @@ def test_gci_recovers_a_manufactured_order_and_limit() -> None:
     # oscillating convergence: no GCI
     assert gci([1.0, 1.1, 1.05], cells) is None
     # monotone but far from the asymptotic range: the demo car's skidpad side area on default, medium, coarse
-    # (0.0004, -0.0567, -0.0582 m2) gives p ~ 90 and would report a GCI of 0.00 %; no extrapolation then
+    # (0.0004, -0.0567, -0.0582 m2) once gave p ~ 90 and a GCI of 0.00 %; its change grows 38-fold with
+    # refinement, so it is diverging: no order, no extrapolation
     far = gci([0.0004, -0.0567, -0.0582], [757_102, 395_342, 121_586])
-    assert far is not None and far["in_range"] is False and far["p"] > 4.0 and "gci_fine" not in far
+    assert far is not None and far["in_range"] is False and far["divergent"] and "gci_fine" not in far
+    # converging faster than any scheme's order (phi = 2 + 0.5 h^6): p = 6 is outside 0.5-4, no GCI either
+    fast = gci([2.0 + 0.5 * n ** (-2.0) for n in cells], cells)
+    assert fast is not None and fast["p"] == pytest.approx(6.0, rel=1e-9) and fast["in_range"] is False
+    assert "divergent" not in fast and "gci_fine" not in fast
     assert g["in_range"] and g2["in_range"]
+    # monotone but diverging: the change doubles at each refinement (phi 1.125, 1.25, 1.5 from coarse to fine);
+    # Celik's |ln| made this p = 1 with a 21 % GCI and an extrapolation to 1.75, further from the data
+    div = gci([1.5, 1.25, 1.125], [8000, 1000, 125])
+    assert div is not None and div["divergent"] is True and div["in_range"] is False and "gci_fine" not in div
+    assert div["p"] == pytest.approx(-1.0, rel=1e-12)
+    # session 9's demo-car body CLA on default, medium, coarse (-0.063, +0.172, +0.249 m2): diverging too
+    body = gci([-0.063, 0.172, 0.249], [1_058_116, 483_847, 132_900])
+    assert body is not None and body.get("divergent") is True
 
 
 def test_difference_band_combines_mesh_placement_and_iteration_noise() -> None:
