@@ -108,7 +108,8 @@ def terminate_tree(proc: subprocess.Popen[bytes], grace_s: float = GRACE_S) -> N
 
 
 def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *,
-             cancel: threading.Event | None = None, grace_s: float = GRACE_S) -> dict[str, Any]:
+             cancel: threading.Event | None = None, grace_s: float = GRACE_S, resume: bool = False,
+             end_iteration: int | None = None) -> dict[str, Any]:
     """Run ``case_dir/Allrun NP``; write ``csm_status.json``.
 
     A case that already has solver results (:func:`solver_results`: a finished, failed or timed-out
@@ -128,6 +129,11 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
         Set by another thread (a sweep being interrupted): the run is ended and marked ``interrupted``.
     grace_s : float
         Seconds between SIGTERM and SIGKILL [s].
+    resume : bool
+        Carry the case's run on from its latest iteration (``Allrun NP continue [END]``) instead of
+        meshing and solving it afresh.
+    end_iteration : int, optional
+        With *resume*: the iteration to carry on to (else the controlDict's endTime).
 
     Returns
     -------
@@ -142,7 +148,10 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
     allrun = case_dir / "Allrun"
     if not allrun.is_file():
         raise ConfigError(f"{case_dir}: no Allrun (not an OpenFOAM case written by csm case)")
-    found = solver_results(case_dir)
+    if end_iteration is not None and (not resume or isinstance(end_iteration, bool) or not isinstance(end_iteration, int)
+                                      or not 1 <= end_iteration <= 10**8):
+        raise ConfigError(f"--end = {end_iteration!r}: must be a whole number of iterations in [1, 1e8], with --continue")
+    found = [] if resume else solver_results(case_dir)
     if found and os.environ.get("CSM_OVERWRITE") != "1":
         shown = ", ".join(found[:6]) + (f" and {len(found) - 6} more" if len(found) > 6 else "")
         raise ConfigError(f"{case_dir}: already has solver results ({shown}); csm does not run a case over them. "
@@ -150,7 +159,8 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
                           "its ./Allclean, or set CSM_OVERWRITE=1 to replace them")
     if not openfoam_available():
         raise ConfigError("OpenFOAM not found on PATH (Debian: apt-get install openfoam)")
-    command = ["sh", str(allrun), str(n_procs)]
+    command = ["sh", str(allrun), str(n_procs)] + (["continue"] if resume else []) + \
+        ([str(end_iteration)] if end_iteration is not None else [])
     env = dict(os.environ)
     env.setdefault("WM_PROJECT_DIR", "/usr/share/openfoam")
     t0 = time.monotonic()

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from vehdyn.cli import run_guarded, setup_logging
+from vehdyn.errors import ConfigError
 
 
 def _mib(n: float) -> str:
@@ -88,6 +89,10 @@ def run_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--np", type=int, default=1, help="MPI processes per case (default 1)")
     p.add_argument("--timeout-s", type=float, help="wall-clock limit per case [s]")
     p.add_argument("--case", action="append", help="run only this case (repeatable)")
+    p.add_argument("--continue", dest="resume", action="store_true",
+                   help="cases stopped mid-solve (timeout, Ctrl-C) carry on from their latest iteration "
+                        "(Allrun NP continue) instead of being refused")
+    p.add_argument("--end", type=int, help="with --continue: the iteration to carry them on to (default: their endTime)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-v", "--verbose", action="store_true")
     a = p.parse_args(argv)
@@ -96,8 +101,10 @@ def run_main(argv: Sequence[str] | None = None) -> int:
     def go() -> int:
         from .sweep import run_sweep
 
+        if a.end is not None and (not a.resume or not 1 <= a.end <= 10**8):
+            raise ConfigError(f"--end = {a.end}: must be a whole number of iterations in [1, 1e8], with --continue")
         rows = run_sweep(Path(a.sweep_dir), jobs=a.jobs, n_procs=a.np, timeout_s=a.timeout_s, names=a.case,
-                         progress=False if a.no_progress else None)
+                         progress=False if a.no_progress else None, resume=a.resume, end_iteration=a.end)
         c = collections.Counter(r["status"] for r in rows)
         print(f"csm run: {len(rows)} case(s): " + ", ".join(f"{n} {k}" for k, n in sorted(c.items())))
         for r in rows:

@@ -423,9 +423,13 @@ def test_run_case_refuses_a_case_with_solver_results(tmp_path, monkeypatch) -> N
     with pytest.raises(ConfigError, match=r"already has solver results \(1e-05, postProcessing, processor1/300\)"):
         run.run_case(of)
     assert not (of / "ran").exists()
-    # CSM_OVERWRITE=1 lets it through to the next check
-    monkeypatch.setenv("CSM_OVERWRITE", "1")
+    with pytest.raises(ConfigError, match="--end = 900: .* with --continue"):
+        run.run_case(of, end_iteration=900)  # an end without carrying on
+    # carrying the run on (Allrun NP continue) is not refused; nor is anything with CSM_OVERWRITE=1
     monkeypatch.setattr(run, "openfoam_available", lambda: False)
+    with pytest.raises(ConfigError, match="OpenFOAM not found"):
+        run.run_case(of, resume=True, end_iteration=900)
+    monkeypatch.setenv("CSM_OVERWRITE", "1")
     with pytest.raises(ConfigError, match="OpenFOAM not found"):
         run.run_case(of)
 

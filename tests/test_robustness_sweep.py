@@ -232,3 +232,32 @@ def test_sweep_modules_import_without_fcntl() -> None:
             "import cfdsetup.sweep, cfdsetup.collect, cfdsetup.slurm, cfdsetup.sweep_cli\nprint('ok')")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-1500:]
+
+
+# ----------------------------------------------------------------------------------------------
+# csm run on a case stopped mid-solve: refused, or carried on with --continue
+# ----------------------------------------------------------------------------------------------
+
+def test_run_refuses_a_stopped_case_and_continues_it_when_asked(tmp_path: Path, monkeypatch, capsys) -> None:
+    import cfdsetup.run as run_mod
+
+    monkeypatch.setattr(run_mod, "openfoam_available", lambda: True)
+    monkeypatch.delenv("CSM_OVERWRITE", raising=False)
+    out = tmp_path / "s"
+    build_sweep(spec([10.0, 11.0]), out)
+    for n in ("c_v10", "c_v11"):  # stand-ins for the cases' Allrun: record the arguments, finish
+        (out / "cases" / n / "openfoam" / "Allrun").write_text('echo "$*" >> args\ntouch csm_done\n')
+    u = add_results(out / "cases" / "c_v10")  # c_v10 was stopped mid-solve (a timeout, a Ctrl-C)
+    capsys.readouterr()
+    assert main(["run", str(out), "--no-progress"]) == 1
+    text = capsys.readouterr().out
+    assert "c_v10: failed" in text and "already has solver results (5)" in text and "continue" in text
+    assert not (out / "cases" / "c_v10" / "openfoam" / "args").exists() and u.read_text() == "hours of CFD"
+    assert (out / "cases" / "c_v11" / "openfoam" / "args").read_text() == "1\n"  # a fresh case runs afresh
+    assert main(["run", str(out), "--continue", "--end", "900", "--no-progress"]) == 0
+    assert (out / "cases" / "c_v10" / "openfoam" / "args").read_text() == "1 continue 900\n"
+    assert (out / "cases" / "c_v11" / "openfoam" / "args").read_text() == "1\n"  # done: skipped
+    assert u.read_text() == "hours of CFD"
+    capsys.readouterr()
+    assert main(["run", str(out), "--end", "900", "--no-progress"]) == 2
+    assert "--end = 900" in capsys.readouterr().err

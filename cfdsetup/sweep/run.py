@@ -56,13 +56,15 @@ def case_done(case_dir: Path) -> bool:
     return (Path(case_dir) / "openfoam" / "csm_done").is_file()
 
 
-def _run_one(case_dir: Path, n_procs: int, timeout_s: float | None, cancel: threading.Event) -> dict[str, Any]:
+def _run_one(case_dir: Path, n_procs: int, timeout_s: float | None, cancel: threading.Event,
+             resume: bool = False, end_iteration: int | None = None) -> dict[str, Any]:
     from ..run import run_case, write_status
 
     if cancel.is_set():
         return {"status": "interrupted", "seconds": 0.0, "n_procs": n_procs, "log": ""}
     try:
-        return run_case(case_dir / "openfoam", n_procs=n_procs, timeout_s=timeout_s, cancel=cancel)
+        return run_case(case_dir / "openfoam", n_procs=n_procs, timeout_s=timeout_s, cancel=cancel, resume=resume,
+                        end_iteration=end_iteration if resume else None)
     except (ConfigError, OSError) as exc:  # a broken case folder: mark it, go on with the rest
         res = {"status": "failed", "seconds": 0.0, "n_procs": n_procs, "log": "", "error": str(exc)}
         try:
@@ -73,7 +75,8 @@ def _run_one(case_dir: Path, n_procs: int, timeout_s: float | None, cancel: thre
 
 
 def run_sweep(out_dir: str | Path, *, jobs: int = 1, n_procs: int = 1, timeout_s: float | None = None,
-              names: Sequence[str] | None = None, progress: bool | None = False) -> list[dict[str, Any]]:
+              names: Sequence[str] | None = None, progress: bool | None = False, resume: bool = False,
+              end_iteration: int | None = None) -> list[dict[str, Any]]:
     """Run the OpenFOAM cases of a built sweep on this machine; done cases are skipped.
 
     Parameters
@@ -88,6 +91,11 @@ def run_sweep(out_dir: str | Path, *, jobs: int = 1, n_procs: int = 1, timeout_s
         Wall-clock limit per case [s]; a case over it is marked ``timeout``.
     names : sequence of str, optional
         Only these cases.
+    resume : bool
+        Cases that are not done but have solver results (stopped, timed out) carry on from their latest
+        iteration (``Allrun NP continue``) instead of being refused; cases without results run afresh.
+    end_iteration : int, optional
+        With *resume*: the iteration those cases carry on to.
 
     Returns
     -------
@@ -100,7 +108,7 @@ def run_sweep(out_dir: str | Path, *, jobs: int = 1, n_procs: int = 1, timeout_s
 
     from tqdm import tqdm
 
-    from ..run import check_timeout, openfoam_available
+    from ..run import check_timeout, openfoam_available, solver_results
 
     for k, v in (("jobs", jobs), ("n_procs", n_procs)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -132,7 +140,8 @@ def run_sweep(out_dir: str | Path, *, jobs: int = 1, n_procs: int = 1, timeout_s
     cancel = threading.Event()
     with ThreadPoolExecutor(max_workers=jobs) as ex, \
             tqdm(total=len(todo), desc="csm run", unit="case", disable=None if progress is None else not progress) as bar:
-        futs = {ex.submit(_run_one, p, n_procs, timeout_s, cancel): n for n, p in todo}
+        futs = {ex.submit(_run_one, p, n_procs, timeout_s, cancel, resume and bool(solver_results(p / "openfoam")),
+                          end_iteration): n for n, p in todo}
         try:
             for f in as_completed(futs):
                 n = futs[f]
