@@ -5,7 +5,8 @@
 has no SLURM PMI, so ``srun --mpi=pmi2`` is not used), optional ``module load`` lines, sourced
 files and environment variables; partition, account, QOS, time limit and memory come from the
 sweep spec's ``slurm`` section. A case that is already done (``csm_done``) is skipped, so the
-same array can be resubmitted after failures. Each task writes ``csm_status.json`` like
+same array can be resubmitted after failures; a case an earlier task left with iterations (its time limit
+ran out) is carried on from them (``Allrun NP continue``). Each task writes ``csm_status.json`` like
 ``csm run`` does, so ``csm collect`` reads cases run either way.
 
 For a cluster with STAR-CCM+, ``starccm_batch.txt`` holds one batch command per case (for a task
@@ -181,7 +182,18 @@ NP="${SLURM_NTASKS:-1}"
 echo "csm: $CASE on $(hostname) with NP=$NP (array task $SLURM_ARRAY_TASK_ID of job ${SLURM_ARRAY_JOB_ID:-?})"
 SECONDS=0
 status=0
-sh ./Allrun "$NP" > log.Allrun 2>&1 || status=$?
+# an earlier task stopped by its time limit (or a node failure) left iterations behind: carry them on
+# (Allrun NP continue) rather than have Allrun refuse to run over them
+MODE=""
+for d in [1-9]* 0.[0-9]* processor*/[1-9]* processor*/0.[0-9]*; do
+    if [ -d "$d" ]; then MODE=continue; break; fi
+done
+if [ -n "$MODE" ]; then
+    echo "csm: $CASE has iterations from an earlier task: carrying them on (Allrun $NP continue)"
+    sh ./Allrun "$NP" continue >> log.Allrun 2>&1 || status=$?
+else
+    sh ./Allrun "$NP" > log.Allrun 2>&1 || status=$?
+fi
 result=failed
 if [ "$status" -eq 0 ] && [ -f csm_done ]; then result=done; fi
 printf '{\\n  "status": "%s",\\n  "seconds": %s,\\n  "n_procs": %s,\\n  "log": "%s",\\n  "runner": "slurm",\\n  "job": "%s"\\n}\\n' \\
@@ -224,7 +236,8 @@ def render_openfoam_array(sweep_name: str, cases: Sequence[str], spec: SlurmSpec
     intro = (f"# csm {csm_version}: SLURM job array over the {len(cases)} OpenFOAM case(s) of sweep {sweep_name}.\n"
              f"#   ./{SCRIPT} [sbatch options]      submits it (or: cd SWEEP_DIR && sbatch {SCRIPT})\n"
              "# One array task per case: the case's own Allrun with NP = $SLURM_NTASKS (decomposePar, mpirun\n"
-             "# inside the allocation). Cases already done are skipped: resubmit after failures.")
+             "# inside the allocation). Cases already done are skipped: resubmit after failures; cases a\n"
+             "# timed-out task left with iterations carry on from them.")
     return _env().from_string(_OPENFOAM).render(
         intro=intro, job_name=f"csm_{sweep_name}"[:64], n=len(cases), s=spec, ntasks=spec.ntasks,
         time_limit_min=spec.time_limit_min, log_prefix="openfoam", script=SCRIPT, cases=list(cases),

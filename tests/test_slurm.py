@@ -106,6 +106,26 @@ def test_array_task_logic_by_hand(tmp_path) -> None:
     assert r.returncode == 2 and "not a csm sweep folder" in r.stderr
 
 
+def test_a_timed_out_task_is_carried_on_by_the_next(tmp_path) -> None:
+    # SLURM ends a task at its time limit with the case half solved; resubmitting used to mesh and solve it afresh
+    # over the earlier iterations (now Allrun refuses that): the task carries the run on instead
+    out = sweep(tmp_path, {"ntasks": 2})
+    for c in (out / "cases").iterdir():
+        (c / "openfoam" / "Allrun").write_text('echo "$*" > args.txt\ntouch csm_done\n')
+    stopped = out / "cases" / "c_v10" / "openfoam"
+    (stopped / "processor1" / "200").mkdir(parents=True)
+    (stopped / "log.Allrun").write_text("the first task's log\n")
+    env = dict(os.environ, SLURM_NTASKS="2", SLURM_SUBMIT_DIR=str(out), SLURM_ARRAY_JOB_ID="8")
+    for task, case, args in (("0", stopped, "2 continue"), ("1", out / "cases" / "c_v11" / "openfoam", "2")):
+        r = subprocess.run(["bash", str(out / "submit_slurm.sh")], cwd="/", env=env | {"SLURM_ARRAY_TASK_ID": task},
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert (case / "args.txt").read_text().strip() == args
+        assert json.loads((case / "csm_status.json").read_text())["status"] == "done"
+        assert ("carrying them on (Allrun 2 continue)" in r.stdout) is (case == stopped)
+    assert (stopped / "log.Allrun").read_text().startswith("the first task's log\n")  # appended, not replaced
+
+
 def test_starccm_batch_files(tmp_path) -> None:
     pytest.importorskip("cfdsetup.starccm")
     over = dict(CI_OVER, solvers=["openfoam", "starccm"])
