@@ -57,6 +57,14 @@ def solver_results(case_dir: Path) -> list[str]:
     return sorted(out)
 
 
+def check_end_iteration(end_iteration: Any, resume: bool) -> int | None:
+    """Validate ``--end``: None, or a whole number of iterations in [1, 1e8], and only when carrying a run on."""
+    if end_iteration is not None and (not resume or isinstance(end_iteration, bool) or not isinstance(end_iteration, int)
+                                      or not 1 <= end_iteration <= 10**8):
+        raise ConfigError(f"--end = {end_iteration!r}: must be a whole number of iterations in [1, 1e8], with --continue")
+    return end_iteration
+
+
 def check_timeout(timeout_s: Any, name: str = "--timeout-s") -> float | None:
     """Validate a wall-clock limit [s]: None (no limit) or a finite number in (0, 3.2e7]."""
     if timeout_s is None:
@@ -148,9 +156,7 @@ def run_case(case_dir: Path, n_procs: int = 1, timeout_s: float | None = None, *
     allrun = case_dir / "Allrun"
     if not allrun.is_file():
         raise ConfigError(f"{case_dir}: no Allrun (not an OpenFOAM case written by csm case)")
-    if end_iteration is not None and (not resume or isinstance(end_iteration, bool) or not isinstance(end_iteration, int)
-                                      or not 1 <= end_iteration <= 10**8):
-        raise ConfigError(f"--end = {end_iteration!r}: must be a whole number of iterations in [1, 1e8], with --continue")
+    check_end_iteration(end_iteration, resume)
     found = [] if resume else solver_results(case_dir)
     if found and os.environ.get("CSM_OVERWRITE") != "1":
         shown = ", ".join(found[:6]) + (f" and {len(found) - 6} more" if len(found) > 6 else "")

@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from vehdyn.cli import run_guarded, setup_logging
-from vehdyn.errors import ConfigError
 
 
 def _mib(n: float) -> str:
@@ -99,10 +98,10 @@ def run_main(argv: Sequence[str] | None = None) -> int:
     setup_logging(a.verbose)
 
     def go() -> int:
+        from .run import check_end_iteration
         from .sweep import run_sweep
 
-        if a.end is not None and (not a.resume or not 1 <= a.end <= 10**8):
-            raise ConfigError(f"--end = {a.end}: must be a whole number of iterations in [1, 1e8], with --continue")
+        check_end_iteration(a.end, a.resume)  # before any case runs (run_case's own check marks one case failed)
         rows = run_sweep(Path(a.sweep_dir), jobs=a.jobs, n_procs=a.np, timeout_s=a.timeout_s, names=a.case,
                          progress=False if a.no_progress else None, resume=a.resume, end_iteration=a.end)
         c = collections.Counter(r["status"] for r in rows)

@@ -197,7 +197,7 @@ def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[
     if e21 == 0.0 or e32 == 0.0 or e32 / e21 <= 0.0 or r21 <= 1.0 or r32 <= 1.0:
         return None
     s = 1.0
-    if abs(e32 / e21) < 1.0 and r21 > 1.0 and r32 > 1.0 and math.log(abs(e32 / e21)) / math.log(r21) < 0.0:
+    if abs(e32 / e21) < 1.0:
         # the change grows as the mesh is refined (|phi1 - phi2| > |phi2 - phi3|): monotone but diverging. The
         # absolute value in Celik's p formula would turn this into a positive order and a GCI (a sequence whose
         # changes double per refinement gave p = 1, GCI 21 %, and an extrapolation further away); none is given
