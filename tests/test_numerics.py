@@ -397,10 +397,14 @@ def test_allrun_stops_before_deleting_solver_results(tmp_path, demo_openfoam_cas
     assert not calls.exists()  # nothing ran
     assert (of / "processor1" / "300" / "U").read_text() == "hours of solving\n"
     assert (of / "postProcessing" / "forces_car" / "0" / "force.dat").is_file()
-    # asked for explicitly, Allrun replaces them
+    # asked for explicitly, Allrun replaces them, and starts at 0 again after an earlier "continue"
+    cd = of / "system" / "controlDict"
+    cd.write_text(cd.read_text().replace("\nstartFrom       startTime;", "\nstartFrom       latestTime;"))
+    assert "\nstartFrom       latestTime;" in cd.read_text()
     r = subprocess.run(["./Allrun", "1", "mesh"], cwd=of, env=env | {"CSM_OVERWRITE": "1"}, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+    assert "\nstartFrom       startTime;" in cd.read_text()
     assert calls.read_text().splitlines()[0] == "blockMesh "
     assert not (of / "processor1").exists() and not (of / "postProcessing").exists()
 
