@@ -45,8 +45,22 @@ def read_points(path: Path) -> np.ndarray:
 
 
 def read_faces(path: Path) -> list[np.ndarray]:
-    return [np.array(m.group(2).split(), dtype=np.int64)
-            for m in re.finditer(r"(\d+)\(([^)]*)\)", _body(path.read_text()))]
+    """An ASCII faceList. OpenFOAM writes a face of up to 10 points as ``n(a b ...)`` and a longer one over
+    several lines (``n``, ``(``, one label a line, ``)``); both are read, and the count is checked against
+    the file's own (a face skipped would pair every later face with another face's owner and value)."""
+    text = re.sub(r"//.*", "", path.read_text())
+    head = text.index("FoamFile")
+    declared = re.search(r"\n\s*(\d+)\s*\n\s*\(", text[text.index("}", head) + 1:])
+    faces: list[np.ndarray] = []
+    for m in re.finditer(r"(\d+)\s*\(([^()]*)\)", _body(text)):
+        f = np.array(m.group(2).split(), dtype=np.int64)
+        if len(f) != int(m.group(1)):
+            raise ValueError(f"{path}: face {len(faces)} declares {m.group(1)} points, lists {len(f)}")
+        faces.append(f)
+    if declared is None or len(faces) != int(declared.group(1)):
+        raise ValueError(f"{path}: read {len(faces)} faces, the file declares "
+                         f"{declared.group(1) if declared else 'no count'}")
+    return faces
 
 
 def read_patch(boundary: Path, name: str) -> tuple[int, int]:
@@ -97,6 +111,18 @@ def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarra
     return sf, cf
 
 
+def logged_pressure_force(foam: Path, patch: str, time: str) -> np.ndarray | None:
+    """The pressure force [N] that the case's ``forces_<patch>`` function object logged at *time* (the
+    check on the face-by-face sum: both use the same face values), or None when it is not logged."""
+    for f in sorted((foam / "postProcessing" / f"forces_{patch}").glob("*/force.dat")):
+        for line in f.read_text().splitlines():
+            cols = line.split(maxsplit=1)
+            if cols and cols[0] == time:
+                vecs = re.findall(r"\(([^()]*)\)", cols[1])
+                return np.array(vecs[1].split(), dtype=float)  # (total) (pressure) (viscous)
+    return None
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("case", type=Path, help="csm case directory (holds manifest.json and openfoam/)")
@@ -129,6 +155,9 @@ def main(argv: list[str] | None = None) -> None:
     n_hat = sf / np.linalg.norm(sf, axis=1)[:, None]
     under = (n_hat[:, 2] > 0.5) & (cf[:, 2] < a.underside_max_z)  # into the part = up: a downward-facing face
     print(f"{a.case} patch {a.patch} at time {t.name}: {n} faces, pressure CLA {cla.sum():+.3f} m^2")
+    logged = logged_pressure_force(foam, a.patch, t.name)
+    if logged is not None:
+        print(f"  (forces_{a.patch} logged pressure CLA {-logged[2] / q:+.3f} m^2 at {t.name}: the sums must agree)")
     for name, m in (("underside ahead of the kink", under & (s >= a.kink_m)),
                     ("underside behind the kink", under & (s < a.kink_m)), ("everything else", ~under)):
         print(f"  {name:30s} {cla[m].sum():+.3f} m^2  ({m.sum()} faces, {np.abs(sf[m]).sum(axis=0)[2]:.3f} m^2 plan)")

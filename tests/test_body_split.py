@@ -68,3 +68,28 @@ def test_underside_lift_is_the_closed_form(tmp_path, capsys, p_body, p_internal,
     assert f"pressure CLA {cla:+.3f} m^2" in out
     assert f"underside ahead of the kink    {cla:+.3f} m^2  (1 faces" in out
     assert "everything else                +0.000 m^2  (0 faces" in out
+
+
+def test_faces_of_more_than_ten_points_are_read(tmp_path) -> None:
+    # OpenFOAM writes a face of more than 10 points over several lines (count, "(", a label a line, ")").
+    # The first reader skipped them, so every later face was paired with another face's owner and value:
+    # the front wing's pressure sum on a medium skidpad read 0.461 m^2 against the logged 0.750.
+    long_face = list(range(12))
+    text = HDR % ("faceList", "faces") + "\n3\n(\n4(0 1 2 3)\n12\n(\n" + "\n".join(map(str, long_face)) + "\n)\n3(4 5 6)\n)\n"
+    (tmp_path / "faces").write_text(text)
+    faces = bs.read_faces(tmp_path / "faces")
+    assert [f.tolist() for f in faces] == [[0, 1, 2, 3], long_face, [4, 5, 6]]
+    (tmp_path / "bad").write_text(text.replace("\n3\n(\n4(", "\n4\n(\n4("))  # declares one face more than it lists
+    with pytest.raises(ValueError, match="read 3 faces, the file declares 4"):
+        bs.read_faces(tmp_path / "bad")
+
+
+def test_logged_pressure_force_is_read_at_the_time(tmp_path) -> None:
+    d = tmp_path / "postProcessing" / "forces_body" / "0"
+    d.mkdir(parents=True)
+    (d / "force.dat").write_text("# Time total pressure viscous\n"
+                                 "99\t(1 2 3)\t(0.5 1.5 2.5)\t(0.5 0.5 0.5)\n"
+                                 "100\t(1 2 -30)\t(0.9 1.9 -29.5)\t(0.1 0.1 -0.5)\n")
+    assert bs.logged_pressure_force(tmp_path, "body", "100") == pytest.approx([0.9, 1.9, -29.5])
+    assert bs.logged_pressure_force(tmp_path, "body", "101") is None
+    assert bs.logged_pressure_force(tmp_path, "front_wing", "100") is None
