@@ -26,10 +26,12 @@ import numpy as np
 
 from cfdsetup.democar import DIFFUSER_KINK_X_M
 from cfdsetup.foamio import latest_time
+from cfdsetup.results import read_forces
+from vehdyn.errors import DataError
 
 
-def _body(text: str) -> str:
-    """The outermost list's contents of an ASCII OpenFOAM file (after the FoamFile header)."""
+def _list(text: str) -> tuple[int, str]:
+    """The outermost list of an ASCII OpenFOAM file (after the FoamFile header): its declared size and contents."""
     text = re.sub(r"//.*", "", text)
     head = text.index("FoamFile")
     start = text.index("}", head) + 1
@@ -37,7 +39,12 @@ def _body(text: str) -> str:
     if m is None:
         raise ValueError("no list found")
     i0 = start + m.end()
-    return text[i0:text.rindex(")")]
+    return int(m.group(1)), text[i0:text.rindex(")")]
+
+
+def _body(text: str) -> str:
+    """The outermost list's contents of an ASCII OpenFOAM file."""
+    return _list(text)[1]
 
 
 def read_points(path: Path) -> np.ndarray:
@@ -48,18 +55,15 @@ def read_faces(path: Path) -> list[np.ndarray]:
     """An ASCII faceList. OpenFOAM writes a face of up to 10 points as ``n(a b ...)`` and a longer one over
     several lines (``n``, ``(``, one label a line, ``)``); both are read, and the count is checked against
     the file's own (a face skipped would pair every later face with another face's owner and value)."""
-    text = re.sub(r"//.*", "", path.read_text())
-    head = text.index("FoamFile")
-    declared = re.search(r"\n\s*(\d+)\s*\n\s*\(", text[text.index("}", head) + 1:])
+    declared, body = _list(path.read_text())
     faces: list[np.ndarray] = []
-    for m in re.finditer(r"(\d+)\s*\(([^()]*)\)", _body(text)):
+    for m in re.finditer(r"(\d+)\s*\(([^()]*)\)", body):
         f = np.array(m.group(2).split(), dtype=np.int64)
         if len(f) != int(m.group(1)):
             raise ValueError(f"{path}: face {len(faces)} declares {m.group(1)} points, lists {len(f)}")
         faces.append(f)
-    if declared is None or len(faces) != int(declared.group(1)):
-        raise ValueError(f"{path}: read {len(faces)} faces, the file declares "
-                         f"{declared.group(1) if declared else 'no count'}")
+    if len(faces) != declared:
+        raise ValueError(f"{path}: read {len(faces)} faces, the file declares {declared}")
     return faces
 
 
@@ -113,14 +117,16 @@ def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarra
 
 def logged_pressure_force(foam: Path, patch: str, time: str) -> np.ndarray | None:
     """The pressure force [N] that the case's ``forces_<patch>`` function object logged at *time* (the
-    check on the face-by-face sum: both use the same face values), or None when it is not logged."""
-    for f in sorted((foam / "postProcessing" / f"forces_{patch}").glob("*/force.dat")):
-        for line in f.read_text().splitlines():
-            cols = line.split(maxsplit=1)
-            if cols and cols[0] == time:
-                vecs = re.findall(r"\(([^()]*)\)", cols[1])
-                return np.array(vecs[1].split(), dtype=float)  # (total) (pressure) (viscous)
-    return None
+    check on the face-by-face sum: both use the same face values), or None when it is not logged. Read
+    with :func:`cfdsetup.results.read_forces`, so a continued run's ``force_<time>.dat`` counts too."""
+    try:
+        h = read_forces(foam, f"forces_{patch}")
+    except DataError:
+        return None
+    hit = np.flatnonzero(h.iteration == float(time))
+    if not hit.size or h.pressure_force_n is None or not np.isfinite(h.pressure_force_n[hit[-1]]).all():
+        return None
+    return np.array(h.pressure_force_n[hit[-1]])
 
 
 def main(argv: list[str] | None = None) -> None:

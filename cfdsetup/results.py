@@ -31,6 +31,8 @@ class ForceHistory:
     iteration: NDArray[np.float64]
     force_n: NDArray[np.float64]  #: (n, 3) total force, lab axes
     moment_nm: NDArray[np.float64]  #: (n, 3) total moment about the reference point, lab axes
+    #: (n, 3) the pressure part of force_n, lab axes (nan where a file logs the total only)
+    pressure_force_n: NDArray[np.float64] | None = None
 
 
 def _read_dat(path: Path) -> NDArray[np.float64]:
@@ -38,7 +40,9 @@ def _read_dat(path: Path) -> NDArray[np.float64]:
 
     Tokens are parsed one by one, so ``nan``/``inf`` (a diverged solve) stay in their column instead
     of being skipped (which would shift the later components into the wrong columns); a token that is
-    not a number, or a row with fewer than 4 numbers, raises :class:`DataError` naming the line.
+    not a number, or a row with fewer than 4 numbers, raises :class:`DataError` naming the line. Columns
+    kept: time, total, then the pressure vector when the row has it (OpenFOAM's ``(total) (pressure)
+    (viscous)``; nan otherwise).
     """
     rows = []
     for ln, line in enumerate(path.read_text().splitlines(), 1):
@@ -50,7 +54,7 @@ def _read_dat(path: Path) -> NDArray[np.float64]:
             raise DataError(f"{path}:{ln}: not a row of numbers: {line.strip()[:80]!r}") from None
         if len(vals) < 4:
             raise DataError(f"{path}:{ln}: {len(vals)} number(s), expected time and a 3-vector at least")
-        rows.append(vals[:4])
+        rows.append(vals[:7] if len(vals) >= 7 else vals[:4] + [math.nan] * 3)
     if not rows:
         raise DataError(f"{path}: no data rows")
     return np.array(rows)
@@ -85,12 +89,12 @@ def read_forces(case_dir: Path, name: str = "forces_car") -> ForceHistory:
     for tdir in sorted((p for p in root.iterdir() if p.is_dir() and _NUM.fullmatch(p.name)), key=lambda p: float(p.name)):
         fs += [_read_dat(f) for f in _dat_files(tdir, "force")]
         ms += [_read_dat(f) for f in _dat_files(tdir, "moment")]
-    if not fs:
-        raise DataError(f"{root}: no force.dat/moment.dat")
+    if not fs or not ms:
+        raise DataError(f"{root}: no {'force' if not fs else 'moment'}.dat")
     f = _merge(fs)
     m = _merge(ms)
     n = min(len(f), len(m))
-    return ForceHistory(f[:n, 0], f[:n, 1:4], m[:n, 1:4])
+    return ForceHistory(f[:n, 0], f[:n, 1:4], m[:n, 1:4], f[:n, 4:7])
 
 
 def coefficients(hist: ForceHistory, man: dict[str, Any]) -> dict[str, NDArray[np.float64]]:

@@ -90,6 +90,13 @@ def test_logged_pressure_force_is_read_at_the_time(tmp_path) -> None:
     (d / "force.dat").write_text("# Time total pressure viscous\n"
                                  "99\t(1 2 3)\t(0.5 1.5 2.5)\t(0.5 0.5 0.5)\n"
                                  "100\t(1 2 -30)\t(0.9 1.9 -29.5)\t(0.1 0.1 -0.5)\n")
+    (d / "moment.dat").write_text("# Time total pressure viscous\n99\t(0 0 0)\t(0 0 0)\t(0 0 0)\n"
+                                  "100\t(0 0 0)\t(0 0 0)\t(0 0 0)\n")
     assert bs.logged_pressure_force(tmp_path, "body", "100") == pytest.approx([0.9, 1.9, -29.5])
     assert bs.logged_pressure_force(tmp_path, "body", "101") is None
     assert bs.logged_pressure_force(tmp_path, "front_wing", "100") is None
+    # a continued run (Allrun NP continue) logs into force_<time>.dat beside the old file: read too
+    (d / "force_100.dat").write_text("# Time total pressure viscous\n"
+                                     "101\t(1 2 -31)\t(0.8 1.8 -30.5)\t(0.2 0.2 -0.5)\n")
+    (d / "moment_100.dat").write_text("# Time total pressure viscous\n101\t(0 0 0)\t(0 0 0)\t(0 0 0)\n")
+    assert bs.logged_pressure_force(tmp_path, "body", "101") == pytest.approx([0.8, 1.8, -30.5])

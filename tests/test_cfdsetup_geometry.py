@@ -253,3 +253,20 @@ def test_force_history_merges_restarts(tmp_path) -> None:
     h = read_forces(tmp_path)
     assert list(h.iteration) == [1, 2, 3, 4, 5, 6]
     assert list(h.force_n[:, 0]) == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+
+
+def test_force_history_keeps_the_pressure_part(tmp_path) -> None:
+    # OpenFOAM 1912's force.dat rows are "time (total) (pressure) (viscous)": the pressure vector is the
+    # second one (body_split checks its face sums against it); a file with the total only gives nan there.
+    from cfdsetup.results import read_forces
+
+    root = tmp_path / "postProcessing" / "forces_car" / "0"
+    root.mkdir(parents=True)
+    (root / "force.dat").write_text("# Time total pressure viscous\n1\t(1 2 3)\t(0.5 1.5 2.5)\t(0.5 0.5 0.5)\n")
+    (root / "moment.dat").write_text("# Time total\n1\t(0 0 1)\n")
+    h = read_forces(tmp_path)
+    assert h.force_n.tolist() == [[1.0, 2.0, 3.0]]
+    assert h.pressure_force_n is not None and h.pressure_force_n.tolist() == [[0.5, 1.5, 2.5]]
+    (root / "force.dat").write_text("# Time total\n1\t(1 2 3)\n")
+    h = read_forces(tmp_path)
+    assert h.pressure_force_n is not None and np.isnan(h.pressure_force_n).all()
