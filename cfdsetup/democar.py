@@ -19,9 +19,8 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
 
-The wings have no mounts: every part is a separate closed solid with a gap to every other part, so
-that per-part forces are separable and no two surfaces touch (a zero-thickness gap snappyHexMesh
-cannot mesh). The pylons' own forces are small against the wings' and are left out.
+The wings have no mounts: every part is a separate closed solid with a gap to every other part (no
+zero-thickness gap for snappyHexMesh; per-part forces separable); pylons' forces are left out.
 
 Envelope: Formula SAE Rules 2026 V1.0, T.7 (aerodynamic devices): at most 700 mm ahead of the front
 tyres and 250 mm behind the rear tyres (T.7.5); forward of the front axle within the outside of the
@@ -84,24 +83,21 @@ class WingDesign:
     endplate_t_m: float
     endplate_margin_m: float  #: endplate outline: the elements' convex hull grown by this
     endplate_bottom_z_m: float | None  #: None: the hull's bottom
+    endplate_top_z_m: float | None = None  #: the endplate's outline clipped at this height (None: the hull's top)
 
 
-#: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that
-#: element's incidence + its trailing-edge camber slope, 11.3 deg for a 6412, 7.6 for a 4412): the front
-#: wing's first design (4/16/28 deg, flaps 0.17/0.12 m) met it 10.6 and 6.9 deg low, its flaps carried
-#: almost nothing (medium skidpad: front wing CLA 0.43); 3/23/40 deg with 0.14/0.09 m flaps (to stay
-#: under the 250 mm height limit) gives 0.56 (docs/validation.md). The rear wing's mismatch is -2.6/+1.1.
-#: Session 8 tried a 0.38 m main element at 1 deg (flaps 21/38 deg, leading edge 15 mm forward): its 2-D
-#: section (benchmarks/wing2d.py, default's 10 mm cells, bare, slot-refined) lifts 40 % more per span, but the
-#: 3-D wing on the medium skidpad gave 11 % less (front wing CLA 0.675 at 696 its, not converged, against 0.760;
-#: balance 0.27 against 0.33; docs/validation.md "Session 8"): the 2-D section does not rank front wings, and the
-#: design stays.
+#: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that element's
+#: incidence + its trailing-edge camber slope, 11.3 deg for a 6412, 7.6 for a 4412). History in docs/validation.md:
+#: 4/16/28 deg flaps carried almost nothing (session 5); a longer main element that 2-D liked lost 11 % in 3-D
+#: (session 8); every element 2 deg more (5/25/42) gave the coarse front wing +0.09 m2 and the balance +0.07
+#: (session 10), with the endplates clipped 7 mm above the flaps for T.7.7's 250 mm. Lower (35 mm) or with flaps
+#: further in (0.18 m), the coarse preset's layered mesh lost its layers (63-64 %).
 FRONT_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=3.0),
-              Element(naca="4412", chord_m=0.14, incidence_deg=23.0),
-              Element(naca="4412", chord_m=0.09, incidence_deg=40.0)),
+    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
+              Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
+              Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
-    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0)
+    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
 REAR_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.33, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.22, incidence_deg=27.0),
@@ -251,6 +247,10 @@ def wing_solid(w: WingDesign) -> Manifold:
         lo = pts.copy()
         lo[:, 1] = w.endplate_bottom_z_m
         outline = CrossSection([np.concatenate([pts, lo])]).hull()
+    if w.endplate_top_z_m is not None:
+        pts = np.asarray(outline.to_polygons()[0])
+        pts[:, 1] = np.minimum(pts[:, 1], w.endplate_top_z_m)
+        outline = CrossSection([pts]).hull()
     plate = Manifold.extrude(outline, w.endplate_t_m).rotate([90.0, 0.0, 0.0]).translate(
         [0.0, w.endplate_y_m + w.endplate_t_m, 0.0])
     solids += [plate, _mirror_y(plate)]

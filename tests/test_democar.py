@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import subprocess
@@ -13,7 +14,16 @@ import trimesh
 from manifold3d import Manifold, Mesh64
 
 from cfdsetup.airfoils import naca4_camber, naca4_polygon, naca4_thickness, parse_naca4
-from cfdsetup.democar import FRONT_WING, REAR_WING, TYRE_WIDTH_M, build_demo_car, polygon_distance, radiator_boxes, wing_sections
+from cfdsetup.democar import (
+    FRONT_WING,
+    REAR_WING,
+    TYRE_WIDTH_M,
+    build_demo_car,
+    polygon_distance,
+    radiator_boxes,
+    wing_sections,
+    wing_solid,
+)
 from vehdyn.vehicle import Vehicle
 
 from .conftest import CASES
@@ -353,3 +363,17 @@ def test_slot_zones_in_the_case_levels_and_pose(tmp_path) -> None:
         with pytest.raises(ConfigError, match=r"^mesh\.slot_level_increment = .*: must be an integer in \[0, 4\] "
                                               r"\(0: no slot zones\)$"):
             CaseConfig.from_mapping(raw, CASES)
+
+
+def test_endplate_clip_lowers_only_the_endplates() -> None:
+    # FRONT_WING's endplates are clipped 7 mm above the flaps (T.7.7's 250 mm); unclipped they stand the
+    # outline margin (15 mm) above the highest element point. The elements are the same either way.
+    top_elements = max(s[:, 1].max() for s in wing_sections(FRONT_WING))
+    def z(w):
+        return np.asarray(wing_solid(w).to_mesh().vert_properties)[:, 2]
+
+    clipped, free = z(FRONT_WING), z(dataclasses.replace(FRONT_WING, endplate_top_z_m=None))
+    assert clipped.max() == pytest.approx(FRONT_WING.endplate_top_z_m, abs=1e-6)  # float32 vertices
+    assert free.max() == pytest.approx(top_elements + FRONT_WING.endplate_margin_m, abs=2e-4)  # round join facets
+    assert clipped.min() == pytest.approx(free.min(), abs=1e-9)  # the bottom untouched (endplates on the line)
+    assert FRONT_WING.endplate_top_z_m > top_elements  # the clip never cuts an element
