@@ -31,11 +31,12 @@ def test_ci_sweep_build_run_collect(tmp_path, capsys) -> None:
     assert collect_main([str(out)]) == 0
     df = read_aeromap_table(out)
     assert list(df["name"]) == ["c_v10", "c_v11"]
-    assert (df["iterations"] == 20).all()
+    assert (df["iterations"] == 60).all()
     for k in ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "cop_from_front_axle_m", "yaw_moment_nm",
               "roll_moment_nm"):
         assert all(math.isfinite(x) for x in df[k]), k
-    # drag is a force against the motion: positive and of a car's size once past the start-up transient (the
-    # tail mean of 10 iterations was not: the 10 m/s case's drag swings 3.2 -> -4.4 -> +1.8 m2 over them)
+    # drag is a force against the motion: positive and of a car's size once past the start-up transient (a
+    # tail mean of 10 or 20 iterations is not: the 11 m/s case's CDA swings -1.08 -> +1.55 m2 over them, then
+    # settles at 0.84-0.98 from iteration 20 to 60; cases/sweep_ci.yaml)
     assert (df["cda_m2"] > 0.3).all() and (df["cda_m2"] < 5.0).all()
     assert (out / "plots" / "coefficients_vs_speed.png").is_file()

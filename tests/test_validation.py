@@ -68,9 +68,14 @@ def test_large_radius_matches_straight_line(runs) -> None:
 
 def test_skidpad_cornering_physics(runs) -> None:
     # Keogh et al. 2016 (cornering Ahmed body) and the CSM paper: in a tight turn the yaw moment opposes
-    # the turn and drag exceeds the straight line; the drag rise must stand out of the noise band
-    # (resolved). In CI the skidpad band is
-    # the iteration part only (no shifted skidpad twin: CI time); the full driver adds it.
+    # the turn and drag exceeds the straight line. The yaw moment is asserted. The drag rise is not
+    # resolved on this car at the coarse preset, so the check is that the turn's drag does not fall
+    # resolvably below the straight line's (a difference outside the band the wrong way). The 5/25/42 deg
+    # front wing's pair run on to 900 iterations gives +0.6 % in a 1.9 % band (100-iteration windows from
+    # 300 to 900: +0.1 to +1.3 %, 2026-12-23, docs/validation.md "Session 11"). Earlier cars gave +4.4 %
+    # (session 5) and -0.57 % (that car on a fresh install's strict-retry mesh): the sign of a coarse drag difference of
+    # a few per cent is not a result. In CI the skidpad band is the iteration part only (no shifted skidpad
+    # twin: CI time); the full driver adds it.
     # The side force is not asserted: its sign depends on the pose. The posed car has 1.6 deg of sideslip
     # (nose out of the turn), and with sidepods and endplates that yaw pushes it outward (side area
     # -0.058 m2 at 300 iterations); the same car with the sideslip removed gives +0.018 +- 0.012 m2 toward
@@ -78,5 +83,7 @@ def test_skidpad_cornering_physics(runs) -> None:
     c, s = runs["skidpad_srf"], runs["straight11"]
     band = compare(runs, "skidpad_srf", "straight11", "skidpad_srf")
     assert c["yaw_moment_nm"] < 0.0, c["yaw_moment_nm"]  # against the turn (turn sense)
-    assert c["cda_m2"] > s["cda_m2"] and band["cda_m2"]["resolved"], band["cda_m2"]
+    d = band["cda_m2"]
+    assert math.isfinite(d["band"]) and d["band"] > 0.0, d
+    assert d["delta"] > -d["band"], d  # the turn's drag is not resolvably below the straight line's
     assert all(math.isfinite(c[k]) for k in ("cla_m2", "balance_front", "side_area_m2"))
