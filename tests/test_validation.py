@@ -80,7 +80,7 @@ def test_skidpad_cornering_physics(runs) -> None:
     # (nose out of the turn), and with sidepods and endplates that yaw pushes it outward (side area
     # -0.058 m2 at 300 iterations); the same car with the sideslip removed gives +0.018 +- 0.012 m2 toward
     # the centre, as Keogh's Ahmed body (zero yaw) does (2026-12-15, docs/validation.md).
-    c, s = runs["skidpad_srf"], runs["straight11"]
+    c = runs["skidpad_srf"]
     band = compare(runs, "skidpad_srf", "straight11", "skidpad_srf")
     assert c["yaw_moment_nm"] < 0.0, c["yaw_moment_nm"]  # against the turn (turn sense)
     d = band["cda_m2"]
