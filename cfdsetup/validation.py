@@ -30,7 +30,7 @@ from vehdyn.resources import cases_dir
 from .case import prepare_case, write_case
 from .config import CaseConfig
 from .results import coefficients, read_forces, summarize
-from .run import run_case
+from .run import run_case, solver_results
 
 log = logging.getLogger(__name__)
 
@@ -69,11 +69,16 @@ def build_and_run(out: Path, preset: str, labels: Sequence[str] | None = None, n
     *jobs* cases run at the same time (each on *n_procs* MPI ranks); a serial OpenFOAM run gives the same
     numbers whatever runs beside it, so ``jobs=2, n_procs=1`` on a 2-core machine halves the wall-clock
     time of the study and changes no result. Ctrl-C ends every running case (marked ``interrupted``).
+
+    A case already done is read, not rerun. An interrupted or timed-out case with a written iteration is
+    carried on from it (``Allrun NP continue``, to *iterations* when given); any other case holding solver
+    results (a failed run, or one stopped before its first write) is refused with a ConfigError that names
+    it: csm does not delete a solution. A case without results is written afresh.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError(f"--jobs = {jobs!r}: must be an integer >= 1")
     src = cases_dir() / "validation"
-    todo: list[tuple[str, Path]] = []
+    todo: list[tuple[str, Path, bool]] = []  # (label, case, carry the run on)
     cases: dict[str, Path] = {}
     for label, fname, straight, mesh_over in CASES:
         if labels and label not in labels:
@@ -86,17 +91,29 @@ def build_and_run(out: Path, preset: str, labels: Sequence[str] | None = None, n
             raw["openfoam"] = dict(raw.get("openfoam") or {}, iterations=iterations)
         case = out / preset / label
         cases[label] = case
-        status = case / "openfoam" / "csm_status.json"
-        if not (status.is_file() and json.loads(status.read_text())["status"] == "done"):
+        foam = case / "openfoam"
+        status = foam / "csm_status.json"
+        st = json.loads(status.read_text())["status"] if status.is_file() else None
+        if st == "done":
+            continue
+        results = solver_results(foam) if foam.is_dir() else []
+        if st in ("interrupted", "timeout") and any(r != "postProcessing" for r in results):
+            todo.append((label, case, True))
+        elif results:
+            raise ConfigError(f"{case}: the {st or 'unfinished'} run's solver results are there ({', '.join(results[:3])}"
+                              f"{', ...' if len(results) > 3 else ''}); csm does not delete them: move the folder "
+                              "away to run the case afresh")
+        else:
             cfg = CaseConfig.from_mapping(raw, src, source=src / fname)
             write_case(prepare_case(cfg), case, force=True, previews=False)
-            todo.append((label, case))
+            todo.append((label, case, False))
     cancel = threading.Event()
 
-    def run(item: tuple[str, Path]) -> None:
-        label, case = item
+    def run(item: tuple[str, Path, bool]) -> None:
+        label, case, resume = item
         t0 = time.monotonic()
-        r = run_case(case / "openfoam", n_procs=n_procs, cancel=cancel)
+        r = run_case(case / "openfoam", n_procs=n_procs, cancel=cancel, resume=resume,
+                     end_iteration=iterations if resume else None)
         log.warning("%s/%s: %s in %.0f s", preset, label, r["status"], time.monotonic() - t0)
 
     if jobs == 1 or len(todo) < 2:

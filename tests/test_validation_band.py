@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -122,3 +123,39 @@ def test_report_only_gathers_the_levels_run_apart_and_runs_nothing(tmp_path, mon
     assert g is not None and f"{100 * g['gci_fine']:.2f} |" in row  # monotone: the GCI is reported
     with pytest.raises(SystemExit, match="no validation cases"):
         v.main(["-o", str(tmp_path / "empty"), "--report-only"])
+
+
+def test_driver_carries_on_an_interrupted_case_and_refuses_to_rewrite_results(tmp_path, monkeypatch) -> None:
+    # a rerun of the driver must not delete a solution: an interrupted case with a written iteration is
+    # carried on (Allrun NP continue), a failed one holding results is refused by name, a done one is read
+    import json
+
+    import cfdsetup.validation as v
+    from vehdyn.errors import ConfigError
+
+    def case(label: str, status: str | None, times: tuple[str, ...] = ()) -> None:
+        foam = tmp_path / "coarse" / label / "openfoam"
+        foam.mkdir(parents=True)
+        (foam / "Allrun").write_text("")
+        if status:
+            (foam / "csm_status.json").write_text(json.dumps({"status": status, "seconds": 1.0}))
+        for t in times:
+            (foam / t).mkdir()
+
+    calls: list[tuple[str, bool, int | None]] = []
+    monkeypatch.setattr(v, "run_case", lambda d, n_procs, cancel, resume, end_iteration:
+                        calls.append((Path(d).parent.name, resume, end_iteration)) or {"status": "done"})
+    monkeypatch.setattr(v, "write_case", lambda *a, **k: pytest.fail("a case with results was rewritten"))
+    monkeypatch.setattr(v, "_results", lambda cases: {k: {"status": "?"} for k in cases})
+    case("r250", "interrupted", ("0", "100", "postProcessing"))
+    case("straight20", "done", ("0", "300"))
+    assert set(v.build_and_run(tmp_path, "coarse", ["r250", "straight20"], iterations=400)) == {"r250", "straight20"}
+    assert calls == [("r250", True, 400)]
+    case("skidpad_srf", "failed", ("0", "57"))
+    with pytest.raises(ConfigError, match=r"skidpad_srf: the failed run's solver results are there \(57\)"):
+        v.build_and_run(tmp_path, "coarse", ["skidpad_srf"])
+    # interrupted before its first write (only postProcessing): nothing to carry on from, and not deleted
+    case("straight11", "interrupted", ("0", "postProcessing"))
+    with pytest.raises(ConfigError, match="straight11: the interrupted run's solver results"):
+        v.build_and_run(tmp_path, "coarse", ["straight11"])
+    assert (tmp_path / "coarse" / "straight11" / "openfoam" / "postProcessing").is_dir()
