@@ -89,9 +89,9 @@ class WingDesign:
 #: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that element's
 #: incidence + its trailing-edge camber slope, 11.3 deg for a 6412, 7.6 for a 4412). History in docs/validation.md:
 #: 4/16/28 deg flaps carried almost nothing (session 5); a longer main element that 2-D liked lost 11 % in 3-D
-#: (session 8); every element 2 deg more (5/25/42) gave the coarse front wing +0.09 m2 and the balance +0.07
-#: (session 10), with the endplates clipped 7 mm above the flaps for T.7.7's 250 mm. Lower (35 mm) or with flaps
-#: further in (0.18 m), the coarse preset's layered mesh lost its layers (63-64 %).
+#: (session 8); every element 2 deg more (5/25/42) gave the front wing +0.09 m2 and the balance +0.07 on the
+#: coarse screen, +0.027 and +0.016 at medium (session 10), with the endplates clipped 7 mm above the flaps for
+#: T.7.7's 250 mm. Lower (35 mm) or with flaps further in (0.18 m), the coarse layered mesh lost its layers (63-64 %).
 FRONT_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
