@@ -137,6 +137,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--kink-m", type=float, default=DIFFUSER_KINK_X_M,
                     help="along-car station splitting the underside [m] (default: the demo car's diffuser kink)")
     ap.add_argument("--bin-m", type=float, default=0.1, help="bin width of the along-car table [m]")
+    ap.add_argument("--centre-half-width-m", type=float, default=0.24,
+                    help="the rest's table: faces within this of the car's centre plane count as the centre "
+                         "(the demo car's monocoque, driver and keel), the others as outboard (sidepods) [m]")
     a = ap.parse_args(argv)
     man = json.loads((a.case / "manifest.json").read_text())
     foam = a.case / "openfoam"
@@ -175,6 +178,19 @@ def main(argv: list[str] | None = None) -> None:
             area = sf[m, 2].sum()
             print(f"    s {lo:+.2f}..{hi:+.2f} m: Cp {np.sum(p[m] * sf[m, 2]) / area * rho / q:+.3f}, "
                   f"CLA {cla[m].sum():+.3f}, min gap {cf[m, 2].min() * 1000:.0f} mm")
+    # where the rest (upper surfaces, sides, sidepods, driver) lifts: along the car, centre and outboard
+    ey = np.cross([0.0, 0.0, 1.0], ex)
+    ey /= np.linalg.norm(ey)
+    centre = np.abs((cf - front) @ ey) < a.centre_half_width_m
+    rest = ~under
+    print(f"  everything else along the car (CLA per bin; centre: |y| < {a.centre_half_width_m} m from the centre plane):")
+    edges = np.arange(np.floor(s[rest].min() / a.bin_m), np.ceil(s[rest].max() / a.bin_m) + 1) * a.bin_m
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        m = rest & (s >= lo) & (s < hi)
+        if m.any():
+            print(f"    s {lo:+.2f}..{hi:+.2f} m: centre {cla[m & centre].sum():+.3f}, "
+                  f"outboard {cla[m & ~centre].sum():+.3f}, highest face centre {cf[m, 2].max():.2f} m")
+    print(f"  everything else: centre {cla[rest & centre].sum():+.3f}, outboard {cla[rest & ~centre].sum():+.3f} m^2")
 
 
 if __name__ == "__main__":

@@ -9,12 +9,12 @@ radius, tyre radius loaded radius plus ``sink_m`` (a contact patch snappyHexMesh
 
 Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers and the previews use):
 
-- ``body`` (role body): monocoque with nose, cockpit opening, driver's torso and helmet (no roll
+- ``body`` (role body): monocoque with a high nose, cockpit opening, driver's torso and helmet (no roll
   hoop: a sub-cell tube at every preset up to default), sidepods with a through-duct sized for a
   radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser at 12 deg with two
   strakes and two fences);
-- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps outboard of the nose) and
-  two endplates;
+- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, all full span: the flaps pass
+  under the nose) and two endplates;
 - ``rear_wing`` (aero): four elements (NACA 6412 main, three NACA 4412 flaps) and two endplates;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
@@ -26,8 +26,8 @@ Envelope: Formula SAE Rules 2026 V1.0, T.7 (aerodynamic devices): at most 700 mm
 tyres and 250 mm behind the rear tyres (T.7.5); forward of the front axle within the outside of the
 front tyres, between the axles within the line joining the tyres' outer faces, behind the rear axle
 within the inside of the rear tyres (T.7.6); at most 1.2 m high in the rear aerodynamic zone, 0.5 m
-elsewhere and 0.25 m forward of the front tyres (T.7.7). :func:`fsae_envelope` states the numbers
-for a vehicle; the tests check the car against them.
+elsewhere and 0.25 m forward of the front tyres (T.7.7). ``tests/test_democar.py::test_fsae_envelope``
+checks the car against these numbers.
 """
 
 from __future__ import annotations
@@ -91,19 +91,23 @@ class WingDesign:
 #: 4/16/28 deg flaps carried almost nothing (session 5); a longer main element that 2-D liked lost 11 % in 3-D
 #: (session 8); every element 2 deg more (5/25/42) gave the front wing +0.09 m2 and the balance +0.07 on the
 #: coarse screen, +0.027 and +0.016 at medium (session 10), with the endplates clipped 7 mm above the flaps for
-#: T.7.7's 250 mm. Lower (35 mm) or with flaps further in (0.18 m), the coarse layered mesh lost its layers (63-64 %).
+#: T.7.7's 250 mm. Lower (35 mm) or with flaps further in (0.18 m), the coarse layered mesh lost its layers (63-64 %)
+#: under the old low nose; under the high nose (session 12) the flaps run full span (they stopped at 0.23 m): the
+#: coarse screen gave the wing +0.18 m2 and the balance +0.08, and the layered coarse mesh keeps 83.6 % layers.
 FRONT_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
-    le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.23,
+    le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
+#: The rear wing's main element is 0.45 m (0.33 m until session 12), its leading edge moved forward so that the
+#: flaps stay where they were; the wing is 15 mm lower (top 1.193 m at 35 mm ride height, T.7.7: 1.2 m).
 REAR_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.33, incidence_deg=5.0),
+    elements=(Element(naca="6412", chord_m=0.45, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.22, incidence_deg=27.0),
               Element(naca="4412", chord_m=0.16, incidence_deg=46.0),
               Element(naca="4412", chord_m=0.12, incidence_deg=64.0)),
-    le_x_m=-1.328, bottom_z_m=0.730, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
+    le_x_m=-1.208, bottom_z_m=0.715, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
     endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=None)
 
 
@@ -235,10 +239,10 @@ def wing_solid(w: WingDesign) -> Manifold:
     secs = wing_sections(w)
     solids = [_extrude_y(secs[0], -w.half_span_m, w.half_span_m)]
     for s in secs[1:]:
-        if w.flap_inner_y_m > 0.0:
-            solids.append(_symmetric(_extrude_y(s, w.flap_inner_y_m, w.half_span_m)))
-        else:
-            solids.append(_extrude_y(s, -w.half_span_m, w.half_span_m))
+        # a flap is built as two mirrored halves also when it runs full span (flap_inner_y_m = 0): one
+        # extrusion through y = 0 would be cut there by _mirror_exact across its facets' diagonals, leaving
+        # 0.07 mm edges at a small flap's trailing edge
+        solids.append(_symmetric(_extrude_y(s, w.flap_inner_y_m, w.half_span_m)))
     outline = (CrossSection([np.concatenate(secs)]).hull().offset(w.endplate_margin_m, JoinType.Round, 2.0, 16)
                .simplify(1e-3))  # drop the dense leading-edge points: no sliver facets
     if w.endplate_bottom_z_m is not None:
@@ -313,10 +317,14 @@ def body_solid(wheelbase_m: float) -> Manifold:
     """Monocoque, nose, cockpit with driver, ducted sidepods and undertray (floor frame)."""
     L = wheelbase_m
     x_rear = -L - 0.20
-    mono = _hull([_ring(0.66, 0.0, 0.055, 0.16, 0.27), _ring(0.45, 0.0, 0.12, 0.12, 0.36),
-                  _ring(0.15, 0.0, 0.20, 0.005, 0.44), _ring(-0.20, 0.0, 0.27, 0.005, 0.52),
-                  _ring(-0.60, 0.0, 0.29, 0.005, 0.58), _ring(-1.05, 0.0, 0.29, 0.005, 0.62),
-                  _ring(-L + 0.075, 0.0, 0.24, 0.10, 0.55), _ring(x_rear, 0.0, 0.16, 0.16, 0.42)])
+    # a high nose (its own hull: the monocoque's convex hull would cut the corner under it) with the front
+    # wing's flaps running full span below it, 50 mm clear; the nose's last ring lies 20 mm inside the
+    # monocoque, whose front ring is 10 mm below the nose's underside (no shared faces in the union)
+    nose = _hull([_ring(0.66, 0.0, 0.06, 0.265, 0.35), _ring(0.28, 0.0, 0.135, 0.255, 0.42)])
+    mono = nose + _hull([_ring(0.30, 0.0, 0.14, 0.245, 0.43), _ring(0.15, 0.0, 0.20, 0.005, 0.44),
+                         _ring(-0.20, 0.0, 0.27, 0.005, 0.52), _ring(-0.60, 0.0, 0.29, 0.005, 0.58),
+                         _ring(-1.05, 0.0, 0.29, 0.005, 0.62), _ring(-L + 0.075, 0.0, 0.24, 0.10, 0.55),
+                         _ring(x_rear, 0.0, 0.16, 0.16, 0.42)])
     cockpit = _hull([_ring(-0.30, 0.0, 0.16, 0.40, 1.0), _ring(-0.55, 0.0, 0.22, 0.40, 1.0),
                      _ring(-0.97, 0.0, 0.22, 0.40, 1.0)])
     torso = _hull([_ring(-0.72, 0.0, 0.19, 0.35, 0.66), _ring(-0.95, 0.0, 0.19, 0.35, 0.66)])
