@@ -100,14 +100,16 @@ FRONT_WING = WingDesign(
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
-#: The rear wing's main element is 0.45 m (0.33 m until session 12), its leading edge moved forward so that the
-#: flaps stay where they were; the wing is 15 mm lower (top 1.193 m at 35 mm ride height, T.7.7: 1.2 m).
+#: The rear wing (session 12): main element 0.45 m (0.33 m before), its leading edge moved forward so that the flaps
+#: start where they did; every element 2 deg more (7/29/48/66, was 5/27/46/64); the wing 40 mm lower for T.7.7
+#: (endplate top 1.189 m at 35 mm ride height). At medium the longer main gave the body +0.06 m2 and the rear wing
+#: nothing; the incidence and the floor ledge (body_solid) together +0.09 m2 on the car (docs/validation.md).
 REAR_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.45, incidence_deg=5.0),
-              Element(naca="4412", chord_m=0.22, incidence_deg=27.0),
-              Element(naca="4412", chord_m=0.16, incidence_deg=46.0),
-              Element(naca="4412", chord_m=0.12, incidence_deg=64.0)),
-    le_x_m=-1.208, bottom_z_m=0.715, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
+    elements=(Element(naca="6412", chord_m=0.45, incidence_deg=7.0),
+              Element(naca="4412", chord_m=0.22, incidence_deg=29.0),
+              Element(naca="4412", chord_m=0.16, incidence_deg=48.0),
+              Element(naca="4412", chord_m=0.12, incidence_deg=66.0)),
+    le_x_m=-1.208, bottom_z_m=0.690, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
     endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=None)
 
 
@@ -345,7 +347,12 @@ def body_solid(wheelbase_m: float) -> Manifold:
     x0, x1 = DIFFUSER_KINK_X_M, x_rear - 0.08
     xe = x0 - 0.01  # the plate ends 10 mm behind the ramp's start (inside it)
     plan = (CrossSection.square([0.17 - xe, 0.50]).translate([xe, -0.25])  # keel: x in [xe, 0.17]
-            + CrossSection.square([-0.30 - xe, 1.20]).translate([xe, -0.60]))  # floor: x in [xe, -0.30]
+            + CrossSection.square([-0.30 - xe, 1.20]).translate([xe, -0.60])  # floor: x in [xe, -0.30]
+            # ledges: the floor carried on outboard of the diffuser to 60 mm short of the rear tyres (x -1.07 to
+            # -1.30, abs(y) 0.397-0.59: 3 mm into the ramp and the fences, 10 mm inside the floor's edge, so that
+            # no faces are shared)
+            + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
+            + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
     rise = (x0 - x1) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
     ramp = _extrude_y(np.array([[x0, 0.0], [x1, rise], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
