@@ -87,23 +87,15 @@ class WingDesign:
 
 
 #: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that element's
-#: incidence + its trailing-edge camber slope, 11.3 deg for a 6412, 7.6 for a 4412). History in docs/validation.md:
-#: 4/16/28 deg flaps carried almost nothing (session 5); a longer main element that 2-D liked lost 11 % in 3-D
-#: (session 8); every element 2 deg more (5/25/42) gave the front wing +0.09 m2 and the balance +0.07 on the
-#: coarse screen, +0.027 and +0.016 at medium (session 10), with the endplates clipped 7 mm above the flaps for
-#: T.7.7's 250 mm. Lower (35 mm) or with flaps further in (0.18 m), the coarse layered mesh lost its layers (63-64 %)
-#: under the old low nose; under the high nose (session 12) the flaps run full span (they stopped at 0.23 m): the
-#: coarse screen gave the wing +0.18 m2 and the balance +0.08, and the layered coarse mesh keeps 83.6 % layers.
+#: incidence + its trailing-edge camber slope: 11.3 deg for a 6412, 7.6 for a 4412). The flaps run full span under
+#: the high nose (session 12; they stopped at 0.23 m). History of both wings: docs/validation.md.
 FRONT_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
-#: The rear wing (session 12): main element 0.45 m (0.33 m before), its leading edge moved forward so that the flaps
-#: start where they did; every element 2 deg more (7/29/48/66, was 5/27/46/64); the wing 40 mm lower for T.7.7
-#: (endplate top 1.189 m at 35 mm ride height). At medium the longer main gave the body +0.06 m2 and the rear wing
-#: nothing; the incidence and the floor ledge (body_solid) together +0.09 m2 on the car (docs/validation.md).
+#: Rear wing (session 12): 0.45 m main (0.33) with the flaps where they were, every element +2 deg, 40 mm lower (T.7.7).
 REAR_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.45, incidence_deg=7.0),
               Element(naca="4412", chord_m=0.22, incidence_deg=29.0),
@@ -241,9 +233,8 @@ def wing_solid(w: WingDesign) -> Manifold:
     secs = wing_sections(w)
     solids = [_extrude_y(secs[0], -w.half_span_m, w.half_span_m)]
     for s in secs[1:]:
-        # a flap is built as two mirrored halves also when it runs full span (flap_inner_y_m = 0): one
-        # extrusion through y = 0 would be cut there by _mirror_exact across its facets' diagonals, leaving
-        # 0.07 mm edges at a small flap's trailing edge
+        # two mirrored halves also at full span: _mirror_exact would cut one extrusion through y = 0 across its
+        # facets' diagonals (0.07 mm edges at a small flap's trailing edge)
         solids.append(_symmetric(_extrude_y(s, w.flap_inner_y_m, w.half_span_m)))
     outline = (CrossSection([np.concatenate(secs)]).hull().offset(w.endplate_margin_m, JoinType.Round, 2.0, 16)
                .simplify(1e-3))  # drop the dense leading-edge points: no sliver facets
@@ -319,9 +310,8 @@ def body_solid(wheelbase_m: float) -> Manifold:
     """Monocoque, nose, cockpit with driver, ducted sidepods and undertray (floor frame)."""
     L = wheelbase_m
     x_rear = -L - 0.20
-    # a high nose (its own hull: the monocoque's convex hull would cut the corner under it) with the front
-    # wing's flaps running full span below it, 50 mm clear; the nose's last ring lies 20 mm inside the
-    # monocoque, whose front ring is 10 mm below the nose's underside (no shared faces in the union)
+    # high nose, its own hull (the monocoque's would cut the corner under it): the front wing's flaps pass 50 mm
+    # below; its last ring 20 mm inside the monocoque, whose front ring is 10 mm lower (no shared faces)
     nose = _hull([_ring(0.66, 0.0, 0.06, 0.265, 0.35), _ring(0.28, 0.0, 0.135, 0.255, 0.42)])
     mono = nose + _hull([_ring(0.30, 0.0, 0.14, 0.245, 0.43), _ring(0.15, 0.0, 0.20, 0.005, 0.44),
                          _ring(-0.20, 0.0, 0.27, 0.005, 0.52), _ring(-0.60, 0.0, 0.29, 0.005, 0.58),
@@ -333,24 +323,21 @@ def body_solid(wheelbase_m: float) -> Manifold:
     # half a facet turned: no cylinder vertex on the symmetry plane, where the torso's edges run
     neck = Manifold.cylinder(0.20, 0.06, 0.06, 24).rotate([0.0, 0.0, 7.5]).translate([-0.84, 0.0, 0.62])
     helmet = Manifold.sphere(0.135, 32).scale([1.1, 1.0, 1.0]).translate([-0.82, 0.0, 0.86])
-    # no main roll hoop: a 40 mm tube is sub-cell up to the default preset (20 mm body cells), and the prism
-    # layers wrapped round it made the coarse skidpad blow up there (|Urel| 372 m/s at 1000 iterations,
-    # body drag +-60 N; 2026-12-15). A team's CAD with a hoop wants its own part with a finer level.
+    # no main roll hoop: a 40 mm tube is sub-cell up to default (20 mm body cells) and its prism layers blew the
+    # coarse skidpad up (|Urel| 372 m/s, 2026-12-15); a team's CAD with a hoop wants its own part and level
     pod = _hull([_ring(-0.32, 0.40, 0.16, 0.005, 0.40), _ring(-0.75, 0.405, 0.165, 0.005, 0.44),
                  _ring(-1.22, 0.36, 0.12, 0.06, 0.32)])
     duct = _hull([_ring(-0.20, 0.425, 0.095, 0.06, 0.35, power=8.0), _ring(-0.80, 0.425, 0.095, 0.06, 0.35, power=8.0),
                   _ring(-1.35, 0.35, 0.05, 0.12, 0.25, power=8.0)])
-    # undertray: one flat plate (keel plank under the nose, floor under the sidepods), then the
-    # diffuser ramp with two fences and two strakes a side. Junctions are staggered by >= 10 mm so
-    # that no two solids share an edge (no sliver triangles from the unions).
+    # undertray: one flat plate (keel plank under the nose, floor under the sidepods), then the diffuser ramp
+    # with two fences and two strakes a side; junctions staggered by >= 10 mm (no sliver triangles from unions)
     t = 0.012
     x0, x1 = DIFFUSER_KINK_X_M, x_rear - 0.08
     xe = x0 - 0.01  # the plate ends 10 mm behind the ramp's start (inside it)
     plan = (CrossSection.square([0.17 - xe, 0.50]).translate([xe, -0.25])  # keel: x in [xe, 0.17]
             + CrossSection.square([-0.30 - xe, 1.20]).translate([xe, -0.60])  # floor: x in [xe, -0.30]
-            # ledges: the floor carried on outboard of the diffuser to 60 mm short of the rear tyres (x -1.07 to
-            # -1.30, abs(y) 0.397-0.59: 3 mm into the ramp and the fences, 10 mm inside the floor's edge, so that
-            # no faces are shared)
+            # ledges outboard of the diffuser to 60 mm short of the rear tyres: 3 mm into the ramp and fences,
+            # 10 mm inside the floor's edge (no shared faces)
             + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
             + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
