@@ -129,6 +129,13 @@ def logged_pressure_force(foam: Path, patch: str, time: str) -> np.ndarray | Non
     return np.array(h.pressure_force_n[hit[-1]])
 
 
+def _bins(s: np.ndarray, width: float) -> np.ndarray:
+    """Bin edges of *width* covering the stations *s*, the largest one too (bins are [lo, hi)); none for no stations."""
+    if not s.size:
+        return np.zeros(0)
+    return np.arange(np.floor(s.min() / width), np.floor(s.max() / width) + 2) * width
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("case", type=Path, help="csm case directory (holds manifest.json and openfoam/)")
@@ -171,7 +178,7 @@ def main(argv: list[str] | None = None) -> None:
                     ("underside behind the kink", under & (s < a.kink_m)), ("everything else", ~under)):
         print(f"  {name:30s} {cla[m].sum():+.3f} m^2  ({m.sum()} faces, {np.abs(sf[m]).sum(axis=0)[2]:.3f} m^2 plan)")
     print(f"  underside Cp along the car (s from the front axle, bins of {a.bin_m} m; Cp area-weighted):")
-    edges = np.arange(np.floor(s[under].min() / a.bin_m), np.ceil(s[under].max() / a.bin_m) + 1) * a.bin_m
+    edges = _bins(s[under], a.bin_m)
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
         m = under & (s >= lo) & (s < hi)
         if m.any():
@@ -184,7 +191,7 @@ def main(argv: list[str] | None = None) -> None:
     centre = np.abs((cf - front) @ ey) < a.centre_half_width_m
     rest = ~under
     print(f"  everything else along the car (CLA per bin; centre: |y| < {a.centre_half_width_m} m from the centre plane):")
-    edges = np.arange(np.floor(s[rest].min() / a.bin_m), np.ceil(s[rest].max() / a.bin_m) + 1) * a.bin_m
+    edges = _bins(s[rest], a.bin_m)
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
         m = rest & (s >= lo) & (s < hi)
         if m.any():

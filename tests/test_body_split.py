@@ -70,6 +70,20 @@ def test_underside_lift_is_the_closed_form(tmp_path, capsys, p_body, p_internal,
     assert "everything else                +0.000 m^2  (0 faces" in out
 
 
+@pytest.mark.parametrize("half_width_m, where", [(0.24, "outboard"), (0.6, "centre")])
+def test_upper_body_table_splits_centre_and_outboard(tmp_path, capsys, half_width_m, where) -> None:
+    # the same face counted as "everything else" (underside only below 0.5 m): 1.0 m behind the front axle and
+    # 0.5 m off the centre plane (the manifest's axles run along y at x = 0), so outboard of a 0.24 m centre
+    # band and inside a 0.6 m one
+    case = _write_case(tmp_path / "c", "        type fixedValue;\n        value uniform -10;", "uniform 3")
+    bs.main([str(case), "--underside-max-z", "0.5", "--centre-half-width-m", str(half_width_m)])
+    out = capsys.readouterr().out
+    cla = -1.2 * -10.0 * 1.0 / 60.0
+    centre, outboard = (cla, 0.0) if where == "centre" else (0.0, cla)
+    assert f"s -1.00..-0.90 m: centre {centre:+.3f}, outboard {outboard:+.3f}" in out
+    assert f"everything else: centre {centre:+.3f}, outboard {outboard:+.3f} m^2" in out
+
+
 def test_faces_of_more_than_ten_points_are_read(tmp_path) -> None:
     # OpenFOAM writes a face of more than 10 points over several lines (count, "(", a label a line, ")").
     # The first reader skipped them, so every later face was paired with another face's owner and value:
