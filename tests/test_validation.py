@@ -60,8 +60,9 @@ def test_large_radius_matches_straight_line(runs) -> None:
     # at 20 m/s, CLA and CDA within 2-3 %. The 7.9 deg sector is nearly the tunnel and both domains share
     # lengths, cell size and refinement, so the drag difference must lie within the paper's 3 % or within
     # the measured noise band, whichever is larger (a difference inside the band is not a result). CLA is
-    # not asserted on the coarse preset: its placement band (~21 %, see above) makes any CLA agreement or
-    # disagreement a statement about the front wing's slot state, not about cornering.
+    # not asserted at CI's 300 iterations: it is still settling there (+3.8 % over 200-300 on the session-12 car,
+    # +1.2 % in a 1.0 % band once the three cases converge at 1000; docs/validation.md "Session 13"), and on
+    # earlier cars its placement band was ~21 % (the front wing's slot state).
     c = compare(runs, "r250", "straight20", "straight20")
     assert abs(c["cda_m2"]["delta_pct"]) <= max(3.0, c["cda_m2"]["band_pct"]), c["cda_m2"]
     assert math.isfinite(c["cla_m2"]["delta_pct"])
