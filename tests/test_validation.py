@@ -48,7 +48,7 @@ def test_mesh_placement_noise_is_measured(runs) -> None:
     # measured and reported, not bounded: on the coarse preset the three-element front wing's 12 mm slots
     # are sub-cell (25 mm cells) and the shift flips the wing between two flow states (front-wing CLA
     # 0.64 vs 0.33, car CLA 1.565 vs 1.247: a 20.7 % band, 2026-12-15; docs/validation.md). With the flaps full
-    # span (session 12) the band is 0.1 %, but one car's number is not yet a bound
+    # span (session 12) it is 0.1 % at 300 iterations and 0.9 % at 1000 (session 13), but one car's number is not yet a bound
     c = compare(runs, "r250", "straight20", "straight20")
     for k in ("cla_m2", "cda_m2"):
         assert math.isfinite(c[k]["mesh_noise"]) and c[k]["mesh_noise"] > 0.0, k
