@@ -15,7 +15,7 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
   strakes and two fences);
 - ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, all full span: the flaps pass
   under the nose) and two endplates;
-- ``rear_wing`` (aero): four elements (NACA 6412 main, three NACA 4412 flaps) and two endplates;
+- ``rear_wing`` (aero): four elements (NACA 8412 main, three NACA 4412 flaps), endplates 0.24 m below the main;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
 
@@ -86,23 +86,23 @@ class WingDesign:
     endplate_top_z_m: float | None = None  #: the endplate's outline clipped at this height (None: the hull's top)
 
 
-#: Each flap's leading-edge mean line is set within ~3 deg of the flow leaving the element ahead (that element's
-#: incidence + its trailing-edge camber slope: 11.3 deg for a 6412, 7.6 for a 4412). The flaps run full span under
-#: the high nose (session 12; they stopped at 0.23 m). History of both wings: docs/validation.md.
+#: Each flap's leading edge is set near the flow leaving the element ahead (incidence + trailing-edge camber slope:
+#: 6412 11.3 deg, 8412 15.0, 4412 7.6). Front flaps full span under the high nose (session 12); rear main an 8412
+#: (6412 to session 13; FSAE's S1223 has ~8 % camber; a front 8412 puts the flaps 48 mm under the nose). See docs/validation.md.
 FRONT_WING = WingDesign(
     elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
     endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
-#: Rear wing (session 12): 0.45 m main (0.33) with the flaps where they were, every element +2 deg, 40 mm lower (T.7.7).
+#: Rear wing: 0.45 m main, every element +2 deg, 40 mm lower (session 12); endplates down to 0.45 m (session 14).
 REAR_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.45, incidence_deg=7.0),
+    elements=(Element(naca="8412", chord_m=0.45, incidence_deg=7.0),
               Element(naca="4412", chord_m=0.22, incidence_deg=29.0),
               Element(naca="4412", chord_m=0.16, incidence_deg=48.0),
               Element(naca="4412", chord_m=0.12, incidence_deg=66.0)),
     le_x_m=-1.208, bottom_z_m=0.690, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
-    endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=None)
+    endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.45)
 
 
 # --- 2-D helpers -------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ ackermann_pct: -100.0             # full anti-Ackermann (Table 2)
 lateral_accel_cap_g: 2.0          # on-track measured cap of the paper
 max_power_w: 60000.0              # FSAE value (about 80 hp at the wheels)
 aero:                             # FSAE values (a mid-downforce wing package), not measured. csm's demo CFD
-                                  # car (cfdsetup/democar.py) makes CLA 1.7-2.0 m2, balance 0.30-0.35 (skidpad,
+                                  # car (cfdsetup/democar.py) makes CLA 1.9-2.3 m2, balance 0.43-0.45 (skidpad,
                                   # coarse to default; docs/validation.md): feed CFD back with an aeromap (docs/aero_coupling.md)
                                   # rather than reading these as the demo car's.
   cla_m2: 3.2
