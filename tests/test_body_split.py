@@ -3,18 +3,15 @@ closed-form answers on a one-cell OpenFOAM case written here."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("body_split", ROOT / "benchmarks" / "body_split.py")
-assert _spec and _spec.loader
-bs = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(bs)
+from .bench_util import load_benchmark
+
+bs = load_benchmark("body_split")
 
 HDR = "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class %s;\n    object %s;\n}\n"
 # unit cube cell, z from 0.01 to 1.01 (a ground gap below); faces ordered as OpenFOAM wants them for a
