@@ -34,8 +34,9 @@ def read_internal_scalars(path: Path) -> np.ndarray:
 
 
 def gap_table(case: Path, time: str | None = None, z_band: tuple[float, float] = (0.003, 0.030),
-              half_width_m: float = 0.55, bin_m: float = 0.1) -> tuple[dict[str, np.ndarray], list[dict[str, float]]]:
-    """The gap cells {s, y, u_v, cp} and the along-car rows [{s_lo, n, u_v, u_v_min, cp, u_v_left, u_v_right}]."""
+              half_width_m: float = 0.55, bin_m: float = 0.1) -> tuple[dict[str, np.ndarray], list[dict[str, float]], str]:
+    """The gap cells {s, y, u_v, cp}, the along-car rows [{s_lo, n, u_v, u_v_min, cp, u_v_left, u_v_right}] and
+    the time folder read."""
     man = json.loads((case / "manifest.json").read_text())
     foam = case / "openfoam"
     t = foam / time if time else latest_time(foam)
@@ -67,7 +68,7 @@ def gap_table(case: Path, time: str | None = None, z_band: tuple[float, float] =
                          "u_v_min": float(cells["u_v"][k].min()), "cp": float(cells["cp"][k].mean()),
                          "u_v_left": float(cells["u_v"][left].mean()) if left.any() else float("nan"),
                          "u_v_right": float(cells["u_v"][right].mean()) if right.any() else float("nan")})
-    return cells, rows
+    return cells, rows, t.name
 
 
 def plot(cells: dict[str, np.ndarray], title: str, png: Path) -> None:
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="the map's and table's along-car range [m]")
     ap.add_argument("--png", type=Path, help="write the plan-view map here")
     a = ap.parse_args(argv)
-    cells, rows = gap_table(a.case, a.time, tuple(a.z_band), a.half_width_m)
+    cells, rows, time = gap_table(a.case, a.time, tuple(a.z_band), a.half_width_m)
     keep = (cells["s"] >= a.s_range[0]) & (cells["s"] <= a.s_range[1]) & (np.abs(cells["y"]) < 0.8)
     cells = {k: v[keep] for k, v in cells.items()}
     print(f"{a.case}: {keep.sum()} cells {a.z_band[0] * 1000:.0f}-{a.z_band[1] * 1000:.0f} mm above the ground; "
@@ -112,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {r['s_lo']:+.2f} m  {r['n']:9d} {r['u_v']:+.2f} ({r['u_v_min']:+.2f}) {r['cp']:+.3f}"
                   f"   {r['u_v_left']:+.2f}   {r['u_v_right']:+.2f}")
     if a.png:
-        plot(cells, f"{a.case.name} at {a.time or latest_time(a.case / 'openfoam').name}: "
+        plot(cells, f"{a.case.name} at {time}: "
                     f"cells {a.z_band[0] * 1000:.0f}-{a.z_band[1] * 1000:.0f} mm above the ground", a.png)
         print(f"  map: {a.png}")
 

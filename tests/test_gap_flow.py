@@ -42,7 +42,8 @@ def _write_case(root: Path, p_field: str) -> Path:
 
 def test_gap_cells_in_the_car_frame(tmp_path) -> None:
     case = _write_case(tmp_path / "c", "nonuniform List<scalar> \n3\n(\n-25\n10\n0\n)\n")
-    cells, rows = gf.gap_table(case)
+    cells, rows, time = gf.gap_table(case)
+    assert time == "500"  # the latest (only) time folder
     assert len(cells["s"]) == 2  # the cell 0.2 m up is out of the band
     assert cells["s"] == pytest.approx([-0.5, -0.5])  # 0.5 m behind the front axle
     assert cells["y"] == pytest.approx([0.3, -0.2])  # -x is left
