@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cfdsetup.democar import DIFFUSER_KINK_X_M
-from cfdsetup.foamio import latest_time
+from cfdsetup.foamio import car_axes, latest_time, read_internal_scalars
 from cfdsetup.results import read_forces
 from vehdyn.errors import DataError
 
@@ -94,12 +94,8 @@ def read_patch_field(path: Path, patch: str, n: int, owner: np.ndarray) -> np.nd
         return np.array(lm.group(2).split(), dtype=float)
     if "zeroGradient" not in block:
         raise SystemExit(f"no value for {patch} in {path}")
-    internal = text[text.index("internalField"):text.index("boundaryField")]
-    u = re.match(r"internalField\s+uniform\s+([-+\deE.]+)", internal)
-    if u:
-        return np.full(n, float(u.group(1)))
-    cells = np.array(internal[internal.index("(") + 1:internal.rindex(")")].split(), dtype=float)
-    return cells[owner]
+    cells = read_internal_scalars(path)
+    return cells[owner] if cells.size > 1 else np.full(n, cells[0])
 
 
 def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -161,10 +157,7 @@ def main(argv: list[str] | None = None) -> None:
     p = read_patch_field(t / "p", a.patch, n, owner)
     rho = float(man["reference"]["air_density_kg_m3"])
     q = float(man["reference"]["dynamic_pressure_pa"])  # CLA = -F_z / q [m^2], whatever the reference area
-    w = {k: np.array(v["origin_m"], dtype=float) for k, v in man["wheels"].items()}
-    front = 0.5 * (w["wheel_FL"] + w["wheel_FR"])
-    rear = 0.5 * (w["wheel_RL"] + w["wheel_RR"])
-    ex = (front - rear) / np.linalg.norm(front - rear)
+    front, ex, ey = car_axes(man)
     s = (cf - front) @ ex
     f = rho * p[:, None] * sf  # boundary Sf points out of the fluid (into the part): force on the part
     cla = -f[:, 2] / q
@@ -186,8 +179,6 @@ def main(argv: list[str] | None = None) -> None:
             print(f"    s {lo:+.2f}..{hi:+.2f} m: Cp {np.sum(p[m] * sf[m, 2]) / area * rho / q:+.3f}, "
                   f"CLA {cla[m].sum():+.3f}, min gap {cf[m, 2].min() * 1000:.0f} mm")
     # where the rest (upper surfaces, sides, sidepods, driver) lifts: along the car, centre and outboard
-    ey = np.cross([0.0, 0.0, 1.0], ex)
-    ey /= np.linalg.norm(ey)
     centre = np.abs((cf - front) @ ey) < a.centre_half_width_m
     rest = ~under
     print(f"  everything else along the car (CLA per bin; centre: |y| < {a.centre_half_width_m} m from the centre plane):")

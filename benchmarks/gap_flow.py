@@ -15,22 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from pathlib import Path
 
 import numpy as np
 
-from cfdsetup.foamio import latest_time, read_internal_vectors
-
-
-def read_internal_scalars(path: Path) -> np.ndarray:
-    """internalField of an ASCII volScalarField (a uniform field gives shape (1,))."""
-    text = re.sub(r"//.*", "", path.read_text())
-    body = text[text.index("internalField"):text.index("boundaryField")]
-    u = re.match(r"internalField\s+uniform\s+([-+\deE.]+)", body)
-    if u:
-        return np.array([float(u.group(1))])
-    return np.array(body[body.index("(") + 1:body.rindex(")")].split(), dtype=float)
+from cfdsetup.foamio import car_axes, latest_time, read_internal_scalars, read_internal_vectors
 
 
 def gap_table(case: Path, time: str | None = None, z_band: tuple[float, float] = (0.003, 0.030),
@@ -49,13 +38,7 @@ def gap_table(case: Path, time: str | None = None, z_band: tuple[float, float] =
     rho = float(man["reference"]["air_density_kg_m3"])
     q = float(man["reference"]["dynamic_pressure_pa"])
     v_ref = (2.0 * q / rho) ** 0.5
-    w = {k: np.array(v["origin_m"], dtype=float) for k, v in man["wheels"].items()}
-    front = 0.5 * (w["wheel_FL"] + w["wheel_FR"])
-    rear = 0.5 * (w["wheel_RL"] + w["wheel_RR"])
-    ex = front - rear
-    ex[2] = 0.0
-    ex /= np.linalg.norm(ex)
-    ey = np.cross([0.0, 0.0, 1.0], ex)
+    front, ex, ey = car_axes(man)
     m = (c[:, 2] > z_band[0]) & (c[:, 2] < z_band[1])
     cells = {"s": (c[m] - front) @ ex, "y": (c[m] - front) @ ey, "u_v": -(u[m] @ ex) / v_ref, "cp": p[m] * rho / q}
     rows = []

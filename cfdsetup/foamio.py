@@ -1,9 +1,10 @@
-"""Minimal readers for OpenFOAM ASCII output (internal vector fields, time folders)."""
+"""Minimal readers for OpenFOAM ASCII output (internal fields, time folders) and the posed car's axes."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,39 @@ def read_internal_vectors(path: Path) -> NDArray[np.float64]:
     if arr.size != 3 * n:
         raise DataError(f"{path}: expected {n} vectors, read {arr.size / 3:g}")
     return arr.reshape(n, 3)
+
+
+def read_internal_scalars(path: Path) -> NDArray[np.float64]:
+    """internalField of an ASCII volScalarField as an (n,) array (a uniform field gives shape (1,))."""
+    text = Path(path).read_text()
+    i = text.find("internalField")
+    if i < 0:
+        raise DataError(f"{path}: no internalField")
+    m = re.match(r"internalField\s+uniform\s+([-+\deE.]+)", text[i:i + 200])
+    if m:
+        return np.array([float(m.group(1))])
+    m = re.match(r"internalField\s+nonuniform\s+List<scalar>\s*(\d+)\s*\(", text[i:])
+    if not m:
+        raise DataError(f"{path}: cannot parse internalField")
+    n = int(m.group(1))
+    start = i + m.end()
+    arr = np.array(text[start:text.index(")", start)].split(), dtype=float)
+    if arr.size != n:
+        raise DataError(f"{path}: expected {n} scalars, read {arr.size}")
+    return arr
+
+
+def car_axes(man: dict[str, Any]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(front-axle centre, ex forward, ey left) of the posed car from a case manifest's wheel centres, lab axes.
+
+    ex and ey lie in the ground plane (z = 0 components) whatever the pose's roll and pitch, so that a station
+    s = (x - origin) . ex is the design frame's x (from the front axle, + forward) for a turn and a straight alike."""
+    w = {k: np.asarray(v["origin_m"], dtype=float) for k, v in man["wheels"].items()}
+    front = 0.5 * (w["wheel_FL"] + w["wheel_FR"])
+    ex = front - 0.5 * (w["wheel_RL"] + w["wheel_RR"])
+    ex[2] = 0.0
+    ex /= np.linalg.norm(ex)
+    return front, ex, np.array([-ex[1], ex[0], 0.0])
 
 
 def max_lab_speed(case_dir: Path, omega_z_rad_s: float) -> float:
