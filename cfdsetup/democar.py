@@ -11,10 +11,9 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
 
 - ``body`` (role body): monocoque with a high nose, cockpit opening, driver's torso and helmet (no roll
   hoop: a sub-cell tube at every preset up to default), sidepods with a through-duct sized for a
-  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser at 12 deg with two
-  strakes and two fences);
-- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, all full span: the flaps pass
-  under the nose) and two endplates;
+  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser: roof at 8 deg under a 12 deg
+  top, with two strakes and two fences);
+- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, full span, under the nose), two endplates;
 - ``rear_wing`` (aero): four elements (NACA 8412 main, three NACA 4412 flaps), endplates 0.24 m below the main;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
@@ -49,7 +48,8 @@ RIM_RADIUS_M = 0.127  #: 10 in rim
 WHEEL_SEGMENTS = 72  #: facets round a wheel (5 deg)
 RING_POINTS = 48  #: points per body cross-section
 SECTION_POINTS = 40  #: points per airfoil surface (cosine spaced)
-DIFFUSER_ANGLE_DEG = 12.0
+DIFFUSER_ANGLE_DEG = 8.0  #: diffuser roof (12 to session 15: its inner half separated at default, docs/validation.md)
+DIFFUSER_SHELL_DEG = 12.0  #: the ramp's top, the fences and strakes (the car above as with the 12 deg roof)
 DIFFUSER_KINK_X_M = -1.07  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
 _UNION = OpType.Add
 
@@ -341,10 +341,10 @@ def body_solid(wheelbase_m: float) -> Manifold:
             + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
             + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
-    rise = (x0 - x1) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
-    ramp = _extrude_y(np.array([[x0, 0.0], [x1, rise], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
+    rise, roof = ((x0 - x1) * math.tan(math.radians(a)) for a in (DIFFUSER_SHELL_DEG, DIFFUSER_ANGLE_DEG))
+    ramp = _extrude_y(np.array([[x0, 0.0], [x1, roof], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
     xf = x0 - 0.03  # fences and strakes start just behind the ramp's kink, clear of the plate
-    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
+    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_SHELL_DEG))
     fence_xz = np.array([[xf, 0.0], [x1, 0.0], [x1, rise + 0.04], [xf, zf + 0.03]])[::-1]
     fences = _extrude_y(fence_xz, 0.394, 0.406)
     strakes = _extrude_y(fence_xz, 0.155, 0.165)
