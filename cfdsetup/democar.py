@@ -86,15 +86,15 @@ class WingDesign:
     endplate_top_z_m: float | None = None  #: the endplate's outline clipped at this height (None: the hull's top)
 
 
-#: Each flap's leading edge is set near the flow leaving the element ahead (incidence + trailing-edge camber slope:
-#: 6412 11.3 deg, 8412 15.0, 4412 7.6). Front flaps full span under the high nose (session 12); rear main an 8412
-#: (6412 to session 13; FSAE's S1223 has ~8 % camber; a front 8412 puts the flaps 48 mm under the nose). See docs/validation.md.
+#: Each flap's leading edge near the flow leaving the element ahead (incidence + trailing-edge camber slope: 6412 11.3 deg,
+#: 8412 15.0, 4412 7.6). Front: flaps full span under the high nose (session 12), main 0.34 m (0.30 to session 15), endplates
+#: clipped 2.3 mm above the flaps (T.7.7's 250 mm at 35 mm ride height). Rear main an 8412 (6412 to session 13). docs/validation.md
 FRONT_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
+    elements=(Element(naca="6412", chord_m=0.34, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
-    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
+    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.2145)
 #: Rear wing: 0.45 m main, every element +2 deg, 40 mm lower (session 12); endplates down to 0.45 m (session 14).
 REAR_WING = WingDesign(
     elements=(Element(naca="8412", chord_m=0.45, incidence_deg=7.0),
@@ -311,8 +311,8 @@ def body_solid(wheelbase_m: float) -> Manifold:
     L = wheelbase_m
     x_rear = -L - 0.20
     # high nose, its own hull (the monocoque's would cut the corner under it): the front wing's flaps pass 50 mm
-    # below; its last ring 20 mm inside the monocoque, whose front ring is 10 mm lower (no shared faces)
-    nose = _hull([_ring(0.66, 0.0, 0.06, 0.265, 0.35), _ring(0.28, 0.0, 0.135, 0.255, 0.42)])
+    # below (6 mm higher since session 16's longer main); its last ring 20 mm inside the monocoque (no shared faces)
+    nose = _hull([_ring(0.66, 0.0, 0.06, 0.271, 0.35), _ring(0.28, 0.0, 0.135, 0.261, 0.42)])
     mono = nose + _hull([_ring(0.30, 0.0, 0.14, 0.245, 0.43), _ring(0.15, 0.0, 0.20, 0.005, 0.44),
                          _ring(-0.20, 0.0, 0.27, 0.005, 0.52), _ring(-0.60, 0.0, 0.29, 0.005, 0.58),
                          _ring(-1.05, 0.0, 0.29, 0.005, 0.62), _ring(-L + 0.075, 0.0, 0.24, 0.10, 0.55),
