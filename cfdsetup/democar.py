@@ -11,9 +11,10 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
 
 - ``body`` (role body): monocoque with a high nose, cockpit opening, driver's torso and helmet (no roll
   hoop: a sub-cell tube at every preset up to default), sidepods with a through-duct sized for a
-  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser: roof at 8 deg under a 12 deg
-  top, with two strakes and two fences);
-- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, full span, under the nose), two endplates;
+  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser at 12 deg with two
+  strakes and two fences);
+- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, all full span: the flaps pass
+  under the nose) and two endplates;
 - ``rear_wing`` (aero): four elements (NACA 8412 main, three NACA 4412 flaps), endplates 0.24 m below the main;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
@@ -48,8 +49,7 @@ RIM_RADIUS_M = 0.127  #: 10 in rim
 WHEEL_SEGMENTS = 72  #: facets round a wheel (5 deg)
 RING_POINTS = 48  #: points per body cross-section
 SECTION_POINTS = 40  #: points per airfoil surface (cosine spaced)
-DIFFUSER_ANGLE_DEG = 8.0  #: diffuser roof (12 to session 15: its inner half separated at default, docs/validation.md)
-DIFFUSER_SHELL_DEG = 12.0  #: the ramp's top, the fences and strakes (the car above as with the 12 deg roof)
+DIFFUSER_ANGLE_DEG = 12.0
 DIFFUSER_KINK_X_M = -1.07  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
 _UNION = OpType.Add
 
@@ -86,15 +86,15 @@ class WingDesign:
     endplate_top_z_m: float | None = None  #: the endplate's outline clipped at this height (None: the hull's top)
 
 
-#: Each flap's leading edge near the flow leaving the element ahead (incidence + trailing-edge camber slope: 6412 11.3 deg,
-#: 8412 15.0, 4412 7.6). Front: flaps full span under the high nose (session 12), main 0.34 m (0.30 to session 15), endplates
-#: clipped 2.3 mm above the flaps (T.7.7's 250 mm at 35 mm ride height). Rear main an 8412 (6412 to session 13). docs/validation.md
+#: Each flap's leading edge is set near the flow leaving the element ahead (incidence + trailing-edge camber slope:
+#: 6412 11.3 deg, 8412 15.0, 4412 7.6). Front flaps full span under the high nose (session 12); rear main an 8412
+#: (6412 to session 13; FSAE's S1223 has ~8 % camber; a front 8412 puts the flaps 48 mm under the nose). See docs/validation.md.
 FRONT_WING = WingDesign(
-    elements=(Element(naca="6412", chord_m=0.34, incidence_deg=5.0),
+    elements=(Element(naca="6412", chord_m=0.30, incidence_deg=5.0),
               Element(naca="4412", chord_m=0.14, incidence_deg=25.0),
               Element(naca="4412", chord_m=0.09, incidence_deg=42.0)),
     le_x_m=0.88, bottom_z_m=0.010, gap_m=0.012, overlap_m=0.015, half_span_m=0.645, flap_inner_y_m=0.0,
-    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.2145)
+    endplate_y_m=0.640, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.0, endplate_top_z_m=0.212)
 #: Rear wing: 0.45 m main, every element +2 deg, 40 mm lower (session 12); endplates down to 0.45 m (session 14).
 REAR_WING = WingDesign(
     elements=(Element(naca="8412", chord_m=0.45, incidence_deg=7.0),
@@ -311,8 +311,8 @@ def body_solid(wheelbase_m: float) -> Manifold:
     L = wheelbase_m
     x_rear = -L - 0.20
     # high nose, its own hull (the monocoque's would cut the corner under it): the front wing's flaps pass 50 mm
-    # below (6 mm higher since session 16's longer main); its last ring 20 mm inside the monocoque (no shared faces)
-    nose = _hull([_ring(0.66, 0.0, 0.06, 0.271, 0.35), _ring(0.28, 0.0, 0.135, 0.261, 0.42)])
+    # below; its last ring 20 mm inside the monocoque, whose front ring is 10 mm lower (no shared faces)
+    nose = _hull([_ring(0.66, 0.0, 0.06, 0.265, 0.35), _ring(0.28, 0.0, 0.135, 0.255, 0.42)])
     mono = nose + _hull([_ring(0.30, 0.0, 0.14, 0.245, 0.43), _ring(0.15, 0.0, 0.20, 0.005, 0.44),
                          _ring(-0.20, 0.0, 0.27, 0.005, 0.52), _ring(-0.60, 0.0, 0.29, 0.005, 0.58),
                          _ring(-1.05, 0.0, 0.29, 0.005, 0.62), _ring(-L + 0.075, 0.0, 0.24, 0.10, 0.55),
@@ -341,10 +341,10 @@ def body_solid(wheelbase_m: float) -> Manifold:
             + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
             + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
-    rise, roof = ((x0 - x1) * math.tan(math.radians(a)) for a in (DIFFUSER_SHELL_DEG, DIFFUSER_ANGLE_DEG))
-    ramp = _extrude_y(np.array([[x0, 0.0], [x1, roof], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
+    rise = (x0 - x1) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
+    ramp = _extrude_y(np.array([[x0, 0.0], [x1, rise], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
     xf = x0 - 0.03  # fences and strakes start just behind the ramp's kink, clear of the plate
-    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_SHELL_DEG))
+    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
     fence_xz = np.array([[xf, 0.0], [x1, 0.0], [x1, rise + 0.04], [xf, zf + 0.03]])[::-1]
     fences = _extrude_y(fence_xz, 0.394, 0.406)
     strakes = _extrude_y(fence_xz, 0.155, 0.165)
