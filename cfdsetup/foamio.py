@@ -22,47 +22,43 @@ def latest_time(case_dir: Path) -> Path:
     return max(times, key=lambda p: float(p.name))
 
 
-def read_internal_vectors(path: Path) -> NDArray[np.float64]:
-    """internalField of an ASCII volVectorField as an (n, 3) array (uniform fields give shape (1, 3))."""
+def _read_internal(path: Path, kind: str, width: int) -> NDArray[np.float64]:
+    """internalField of an ASCII vol<kind>Field as an (n, width) array; a uniform field gives n = 1.
+
+    kind is OpenFOAM's element type ("vector", "scalar"), width its component count (3, 1)."""
     text = Path(path).read_text()
     i = text.find("internalField")
     if i < 0:
         raise DataError(f"{path}: no internalField")
-    head = text[i:i + 200]
-    m = re.match(r"internalField\s+uniform\s*\(([^)]*)\)", head)
+    num = r"[-+\deE.]+"
+    value = r"\(([^)]*)\)" if width > 1 else rf"({num})"
+    m = re.match(rf"internalField\s+uniform\s*{value}", text[i:i + 200])
     if m:
-        return np.array([[float(x) for x in m.group(1).split()]])
-    m = re.match(r"internalField\s+nonuniform\s+List<vector>\s*(\d+)\s*\(", text[i:])
+        vals = m.group(1).split()
+        if len(vals) != width:
+            raise DataError(f"{path}: uniform internalField has {len(vals)} components, a {kind} has {width}")
+        return np.array([float(x) for x in vals]).reshape(1, width)
+    m = re.match(rf"internalField\s+nonuniform\s+List<{kind}>\s*(\d+)\s*\(", text[i:])
     if not m:
         raise DataError(f"{path}: cannot parse internalField")
     n = int(m.group(1))
     start = i + m.end()
-    end = text.index(")\n)", start) + 1 if n else start
-    body = text[start:end].replace("(", " ").replace(")", " ")
-    arr = np.array(body.split(), dtype=float)
-    if arr.size != 3 * n:
-        raise DataError(f"{path}: expected {n} vectors, read {arr.size / 3:g}")
-    return arr.reshape(n, 3)
+    # the list ends at the first ")" that is not a vector's own: ")\n)" for vectors, ")" for scalars
+    end = (text.index(")\n)", start) + 1 if n else start) if width > 1 else text.index(")", start)
+    arr = np.array(text[start:end].replace("(", " ").replace(")", " ").split(), dtype=float)
+    if arr.size != width * n:
+        raise DataError(f"{path}: expected {n} {kind}s, read {arr.size / width:g}")
+    return arr.reshape(n, width)
+
+
+def read_internal_vectors(path: Path) -> NDArray[np.float64]:
+    """internalField of an ASCII volVectorField as an (n, 3) array (uniform fields give shape (1, 3))."""
+    return _read_internal(path, "vector", 3)
 
 
 def read_internal_scalars(path: Path) -> NDArray[np.float64]:
     """internalField of an ASCII volScalarField as an (n,) array (a uniform field gives shape (1,))."""
-    text = Path(path).read_text()
-    i = text.find("internalField")
-    if i < 0:
-        raise DataError(f"{path}: no internalField")
-    m = re.match(r"internalField\s+uniform\s+([-+\deE.]+)", text[i:i + 200])
-    if m:
-        return np.array([float(m.group(1))])
-    m = re.match(r"internalField\s+nonuniform\s+List<scalar>\s*(\d+)\s*\(", text[i:])
-    if not m:
-        raise DataError(f"{path}: cannot parse internalField")
-    n = int(m.group(1))
-    start = i + m.end()
-    arr = np.array(text[start:text.index(")", start)].split(), dtype=float)
-    if arr.size != n:
-        raise DataError(f"{path}: expected {n} scalars, read {arr.size}")
-    return arr
+    return _read_internal(path, "scalar", 1)[:, 0]
 
 
 def car_axes(man: dict[str, Any]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cfdsetup.foamio import car_axes, read_internal_scalars
+from cfdsetup.foamio import car_axes, read_internal_scalars, read_internal_vectors
 from vehdyn.errors import DataError
 
 HDR = "FoamFile\n{\n    format ascii;\n    class volScalarField;\n    object p;\n}\n// * * * //\n"
@@ -37,6 +37,18 @@ def test_read_internal_scalars_refuses_what_it_cannot_read(tmp_path: Path, inter
     (tmp_path / "q").write_text(HDR + BND)
     with pytest.raises(DataError, match="no internalField"):
         read_internal_scalars(tmp_path / "q")
+
+
+def test_read_internal_vectors_shares_the_scalar_reader(tmp_path: Path) -> None:
+    # the vector reader is the same parser with three components: uniform, nonuniform as OpenFOAM writes it
+    # (count on its own line, one "(x y z)" a line), a short list, and a uniform value of the wrong width
+    assert read_internal_vectors(_field(tmp_path, "uniform (1 -2 3e-1)")).tolist() == [[1.0, -2.0, 0.3]]
+    got = read_internal_vectors(_field(tmp_path, "nonuniform List<vector> \n2\n(\n(1 2 3)\n(-4 5e1 6)\n)\n"))
+    assert got.tolist() == [[1.0, 2.0, 3.0], [-4.0, 50.0, 6.0]]
+    with pytest.raises(DataError, match="expected 2 vectors, read 1"):
+        read_internal_vectors(_field(tmp_path, "nonuniform List<vector> 2\n(\n(1 2 3)\n)\n"))
+    with pytest.raises(DataError, match="2 components, a vector has 3"):
+        read_internal_vectors(_field(tmp_path, "uniform (1 2)"))
 
 
 def _rot(axis: str, a: float) -> np.ndarray:
