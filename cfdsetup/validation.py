@@ -39,6 +39,7 @@ log = logging.getLogger(__name__)
 #: difference measures mesh-placement noise.
 CASES: tuple[tuple[str, str, bool, dict[str, Any]], ...] = (
     ("r250", "r250.yaml", False, {}),
+    ("r250_shift", "r250.yaml", False, {"grid_offset_cells": 0.5}),
     ("straight20", "r250.yaml", True, {}),
     ("straight20_shift", "r250.yaml", True, {"grid_offset_cells": 0.5}),
     ("skidpad_srf", "skidpad_srf.yaml", False, {}),
@@ -46,10 +47,11 @@ CASES: tuple[tuple[str, str, bool, dict[str, Any]], ...] = (
     ("straight11", "skidpad_srf.yaml", True, {}),
     ("skidpad_mrf", "skidpad_mrf.yaml", False, {}),
 )
-#: (case, reference, text, the case whose shifted twin gives the mesh-placement noise of this comparison)
-PAIRS = (("r250", "straight20", "R = 250 m vs straight, 20 m/s", "straight20"),
-         ("skidpad_srf", "straight11", "skidpad R = 8.125 m vs straight, 11 m/s", "skidpad_srf"),
-         ("skidpad_mrf", "skidpad_srf", "skidpad MRF vs SRF", "skidpad_srf"))
+#: (case, reference, text, the case whose shifted twin gives the mesh-placement noise of this comparison,
+#: placement means: each side the mean of its case and its shifted twin when both twins are there, see compare)
+PAIRS = (("r250", "straight20", "R = 250 m vs straight, 20 m/s", "straight20", True),
+         ("skidpad_srf", "straight11", "skidpad R = 8.125 m vs straight, 11 m/s", "skidpad_srf", False),
+         ("skidpad_mrf", "skidpad_srf", "skidpad MRF vs SRF", "skidpad_srf", False))
 KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "yaw_moment_nm")
 BAND_KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front")
 MESH_LEVELS = ("coarse", "medium", "default", "fine")  #: coarse to fine
@@ -152,7 +154,8 @@ def existing_results(out: Path, preset: str, labels: Sequence[str] | None = None
     return _results(cases)
 
 
-def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | None) -> dict[str, Any]:
+def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | None, *,
+            placement_means: bool = False) -> dict[str, Any]:
     """Difference of case *a* against *b* per coefficient, with its noise band.
 
     For each coefficient k: delta = a_k - b_k (and in % of |b_k|); band = sqrt(m^2 + u_a^2 + u_b^2),
@@ -161,9 +164,28 @@ def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | No
     the iteration uncertainties of the two tail means (:func:`cfdsetup.results.verdict`). Without the
     shifted twin the band holds the iteration part only and ``mesh_noise`` is nan. ``resolved``: |delta|
     exceeds the band.
+
+    *placement_means*, when ``a_shift`` and ``b_shift`` are both in *res* (with results): each side is the mean of its case
+    and its shifted twin (two grid placements), delta = mean_a - mean_b, and the band is that of a
+    difference of two such means: m = ½ hypot(a - a_shift, b - b_shift) (each pair's difference is one
+    sample of sqrt(2) σ of its own case's placement noise; a mean of two placements has σ²/2), the
+    iteration part ½ sqrt(Σ u²) over the four tail means. Meshes that differ more than by a shift (a
+    sector against a box, a car posed otherwise) have their own placement noise, which one twin of the
+    reference alone does not see (docs/validation.md, session 17). Without both twins it is the single
+    comparison above; ``placement_means`` in the result says which was made.
     """
+    means = placement_means and all(all((res.get(f"{x}_shift") or {}).get(k) is not None for k in BAND_KEYS) for x in (a, b))
+    out: dict[str, Any] = {"case": a, "reference": b, "placement_means": means}
+    if means:
+        ra2, rb2 = res[f"{a}_shift"], res[f"{b}_shift"]
+        for k in BAND_KEYS:
+            xa, xa2, xb, xb2 = (float(r[k]) for r in (res[a], ra2, res[b], rb2))
+            ma, mb = 0.5 * (xa + xa2), 0.5 * (xb + xb2)
+            m = 0.5 * math.hypot(xa - xa2, xb - xb2)
+            u = 0.5 * math.sqrt(sum(float(r.get(f"{k}_unc", math.nan)) ** 2 for r in (res[a], ra2, res[b], rb2)))
+            out[k] = _band_entry(ma - mb, abs(mb), m, u)
+        return out
     ra, rb = res[a], res[b]
-    out: dict[str, Any] = {"case": a, "reference": b}
     shift = res.get(f"{noise_case}_shift") if noise_case else None
     base = res.get(noise_case) if noise_case else None
     for k in BAND_KEYS:
@@ -171,12 +193,17 @@ def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | No
         m = (abs(float(shift[k]) - float(base[k])) if shift and base and shift.get(k) is not None and base.get(k) is not None
              else math.nan)
         u = math.hypot(float(ra.get(f"{k}_unc", math.nan)), float(rb.get(f"{k}_unc", math.nan)))
-        band = math.hypot(m, u) if math.isfinite(m) else u
-        ref = abs(float(rb[k]))
-        out[k] = {"delta": d, "delta_pct": 100.0 * d / ref if ref else math.nan, "mesh_noise": m, "iteration_unc": u,
-                  "band": band, "band_pct": 100.0 * band / ref if ref else math.nan,
-                  "resolved": bool(math.isfinite(band) and abs(d) > band)}
+        out[k] = _band_entry(d, abs(float(rb[k])), m, u)
     return out
+
+
+def _band_entry(d: float, ref: float, m: float, u: float) -> dict[str, Any]:
+    """One coefficient's difference *d* against |reference| *ref*, placement noise *m* (nan: unknown) and iteration
+    uncertainty *u*: the band is their root sum of squares (u alone without m)."""
+    band = math.hypot(m, u) if math.isfinite(m) else u
+    return {"delta": d, "delta_pct": 100.0 * d / ref if ref else math.nan, "mesh_noise": m, "iteration_unc": u,
+            "band": band, "band_pct": 100.0 * band / ref if ref else math.nan,
+            "resolved": bool(math.isfinite(band) and abs(d) > band)}
 
 
 def gci(phi: Sequence[float], cells: Sequence[float], fs: float = 1.25) -> dict[str, float] | None:
@@ -329,9 +356,10 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
            "| preset | comparison | ΔCLA % (band) | ΔCDA % (band) | Δside area m² (band) | Δbalance points (band) |",
            "|---|---|---|---|---|---|"]
     for preset, res in results.items():
-        for a, b, text, noise in PAIRS:
+        for a, b, text, noise, means in PAIRS:
             if a in res and b in res and res[a].get("cla_m2") is not None and res[b].get("cla_m2") is not None:
-                c = compare(res, a, b, noise)
+                c = compare(res, a, b, noise, placement_means=means)
+                text = f"{text} (means of two grid placements)" if c["placement_means"] else text
 
                 def cell(k: str, scale: float = 1.0, as_pct: bool = True, c: dict[str, Any] = c) -> str:
                     d = c[k]

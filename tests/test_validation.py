@@ -20,10 +20,10 @@ from cfdsetup.validation import build_and_run, compare
 from .openfoam_util import require_openfoam
 
 pytestmark = [pytest.mark.slow, pytest.mark.openfoam]
-# Five coarse cases (each ~5 min on 2 idle cores with the new car and layers: an estimate, see
-# benchmarks/RESULTS.md). SRF vs MRF at the skidpad (issue 7, within 5 %) runs in the full driver
-# (python -m cfdsetup.validation), not here: a sixth case would take CI past its 30-minute budget.
-LABELS = ["r250", "straight20", "straight20_shift", "skidpad_srf", "straight11"]
+# Six coarse cases, two at a time: the R = 250 m pair and their half-cell-shifted twins at 600 iterations
+# (cases/validation/r250.yaml), the skidpad pair at 300; timings in benchmarks/RESULTS.md (session 17). SRF vs
+# MRF at the skidpad (issue 7, within 5 %) runs in the full driver (python -m cfdsetup.validation), not here.
+LABELS = ["r250", "r250_shift", "straight20", "straight20_shift", "skidpad_srf", "straight11"]
 
 
 @pytest.fixture(scope="module")
@@ -49,21 +49,27 @@ def test_mesh_placement_noise_is_measured(runs) -> None:
     # are sub-cell (25 mm cells) and the shift flips the wing between two flow states (front-wing CLA
     # 0.64 vs 0.33, car CLA 1.565 vs 1.247: a 20.7 % band, 2026-12-15; docs/validation.md). With the flaps full
     # span (session 12) it is 0.1 % at 300 iterations and 0.9 % at 1000 (session 13), but one car's number is not yet a bound
-    c = compare(runs, "r250", "straight20", "straight20")
-    for k in ("cla_m2", "cda_m2"):
-        assert math.isfinite(c[k]["mesh_noise"]) and c[k]["mesh_noise"] > 0.0, k
-    assert c["cda_m2"]["band_pct"] < 10.0, c["cda_m2"]
+    for noise_case in ("straight20", "r250"):  # the straight twin's and the turn's own placement noise
+        c = compare(runs, "r250", "straight20", noise_case)
+        for k in ("cla_m2", "cda_m2"):
+            assert math.isfinite(c[k]["mesh_noise"]) and c[k]["mesh_noise"] > 0.0, (noise_case, k)
+        assert c["cda_m2"]["band_pct"] < 10.0, (noise_case, c["cda_m2"])
 
 
 def test_large_radius_matches_straight_line(runs) -> None:
     # The CSM paper's cross-validation (Table 3): R = 250 m, 20 m/s (0.163 G) against the straight case
     # at 20 m/s, CLA and CDA within 2-3 %. The 7.9 deg sector is nearly the tunnel and both domains share
     # lengths, cell size and refinement, so the drag difference must lie within the paper's 3 % or within
-    # the measured noise band, whichever is larger (a difference inside the band is not a result). CLA is
-    # not asserted at CI's 300 iterations: it is still settling there (+3.8 % over 200-300 on the session-12 car,
-    # +1.2 % in a 1.0 % band once the three cases converge at 1000; docs/validation.md "Session 13"), and on
-    # earlier cars its placement band was ~21 % (the front wing's slot state).
-    c = compare(runs, "r250", "straight20", "straight20")
+    # the measured noise band, whichever is larger (a difference inside the band is not a result).
+    # Each side is the mean of two grid placements (the case and its half-cell-shifted twin), with the band
+    # of such a difference: on the coarse mesh the turn's own placement noise is 4 % in drag (r250 against
+    # r250_shift, 500-800 iterations, session 17), which the straight twin's shift (1.5 %) does not see, and
+    # a single turn case against a single straight one gave +4.8 % at 300 iterations and +2.1 % at 600 on the
+    # same meshes (docs/validation.md "Session 17"). 600 iterations: at 300 the turn's rear wing is still
+    # falling (0.91 to 0.84 by 500-600). CLA is not asserted: its coarse placement noise is 5-10 %
+    # (the underbody gap is 1.4 cells at coarse; earlier cars: ~21 %, the front wing's slot state).
+    c = compare(runs, "r250", "straight20", "straight20", placement_means=True)
+    assert c["placement_means"], c
     assert abs(c["cda_m2"]["delta_pct"]) <= max(3.0, c["cda_m2"]["band_pct"]), c["cda_m2"]
     assert math.isfinite(c["cla_m2"]["delta_pct"])
 

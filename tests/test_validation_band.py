@@ -67,12 +67,38 @@ def test_difference_band_combines_mesh_placement_and_iteration_noise() -> None:
     assert math.isnan(c2["cla_m2"]["mesh_noise"]) and c2["cla_m2"]["band"] == pytest.approx(0.005)
 
 
+def test_placement_means_band_of_two_grid_placements_each_side() -> None:
+    # hand numbers: a = 1.22 / 1.17 (a shifted), b = 1.17 / 1.19; means 1.195 and 1.18, delta 0.015 (1.27 %);
+    # placement part 0.5 * hypot(0.05, 0.02); iteration part 0.5 * sqrt(4 * 0.01^2) = 0.01
+    res = {"a": _case(1.8, 1.22, 0.01), "a_shift": _case(1.7, 1.17, 0.01),
+           "b": _case(1.7, 1.17, 0.01), "b_shift": _case(1.72, 1.19, 0.01)}
+    c = compare(res, "a", "b", "b", placement_means=True)
+    assert c["placement_means"] is True
+    d = c["cda_m2"]
+    assert d["delta"] == pytest.approx(0.015) and d["delta_pct"] == pytest.approx(100 * 0.015 / 1.18)
+    assert d["mesh_noise"] == pytest.approx(0.5 * math.hypot(0.05, 0.02))
+    assert d["iteration_unc"] == pytest.approx(0.01)
+    assert d["band"] == pytest.approx(math.hypot(0.5 * math.hypot(0.05, 0.02), 0.01))
+    assert not d["resolved"]  # 0.015 < 0.029
+    # the single comparison of the same numbers: delta 0.05 (4.3 %) against the reference's twin only (0.02)
+    s = compare(res, "a", "b", "b")
+    assert s["placement_means"] is False and s["cda_m2"]["delta"] == pytest.approx(0.05) and s["cda_m2"]["resolved"]
+    # without a's twin (or with a twin that has no results) it falls back to the single comparison
+    res.pop("a_shift")
+    assert compare(res, "a", "b", "b", placement_means=True)["cda_m2"]["delta"] == pytest.approx(0.05)
+    res["a_shift"] = {"status": "failed"}
+    assert compare(res, "a", "b", "b", placement_means=True)["placement_means"] is False
+
+
 def test_report_lists_bands_and_mesh_study(tmp_path) -> None:
     results = {"coarse": {"r250": _case(0.30, 0.41, 0.002, 90_000), "straight20": _case(0.31, 0.40, 0.002, 92_000),
-                          "straight20_shift": _case(0.305, 0.40, 0.0, 92_000)},
+                          "straight20_shift": _case(0.305, 0.40, 0.0, 92_000), "r250_shift": _case(0.29, 0.42, 0.0, 90_000)},
                "medium": {"r250": _case(0.50, 0.43, 0.004, 530_000), "straight20": _case(0.51, 0.43, 0.004, 524_000)}}
     text = write_report(tmp_path, results).read_text()
     assert "R = 250 m vs straight, 20 m/s" in text and "±" in text
+    # coarse has both twins: the means of two placements; medium has none: the single comparison
+    assert "| coarse | R = 250 m vs straight, 20 m/s (means of two grid placements) |" in text
+    assert "| medium | R = 250 m vs straight, 20 m/s |" in text
     assert "Mesh study" in text and "needs 3 levels" in text
     assert (tmp_path / "summary.csv").is_file()
 

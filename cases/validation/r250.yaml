@@ -5,4 +5,5 @@ operating_point: {radius_m: 250.0, speed_m_s: 20.0, direction: left}
 vehicle: ../vehicles/ets_table1.yaml
 mesh: {preset: coarse}
 solvers: [openfoam]
-openfoam: {formulation: srf, iterations: 300}
+# 600 iterations: at coarse the turn's rear wing is still falling at 300 (docs/validation.md, session 17)
+openfoam: {formulation: srf, iterations: 600}
