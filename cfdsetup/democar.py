@@ -11,16 +11,17 @@ Parts (names and roles are the interface the pose, the OpenFOAM and STAR writers
 
 - ``body`` (role body): monocoque with a high nose, cockpit opening, driver's torso and helmet (no roll
   hoop: a sub-cell tube at every preset up to default), sidepods with a through-duct sized for a
-  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser at 12 deg with two
-  strakes and two fences);
-- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, all full span: the flaps pass
-  under the nose) and two endplates;
+  radiator core (:func:`radiator_boxes`), undertray (flat floor, rear diffuser: roof at 8 deg under a 12 deg
+  top, with two strakes and two fences);
+- ``front_wing`` (aero): three elements (NACA 6412 main, NACA 4412 flaps, full span, under the nose), two endplates;
 - ``rear_wing`` (aero): four elements (NACA 8412 main, three NACA 4412 flaps), endplates 0.24 m below the main;
 - ``wheel_FL`` ... ``wheel_RR``: axisymmetric tyre (rounded shoulders) on a 10 in rim with recessed
   wheel faces, 0.19 m wide (16x7.5-10).
 
-The wings have no mounts: every part is a separate closed solid with a gap to every other part (no
-zero-thickness gap for snappyHexMesh; per-part forces separable); pylons' forces are left out.
+The wings' 2-D sections (NACA elements stacked with set slots) and their slot outlines are
+:mod:`cfdsetup.wingsections`; this module extrudes them. The wings have no mounts: every part is a
+separate closed solid with a gap to every other part (no zero-thickness gap for snappyHexMesh; per-part
+forces separable); pylons' forces are left out.
 
 Envelope: Formula SAE Rules 2026 V1.0, T.7 (aerodynamic devices): at most 700 mm ahead of the front
 tyres and 250 mm behind the rear tyres (T.7.5); forward of the front axle within the outside of the
@@ -34,7 +35,6 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import trimesh
@@ -42,48 +42,23 @@ from manifold3d import CrossSection, JoinType, Manifold, OpType
 
 from vehdyn.vehicle import Vehicle
 
-from .airfoils import naca4_polygon
+from .wingsections import (
+    SLOT_ZONE_MARGIN_M,
+    Element,
+    WingDesign,
+    frozen_array,
+    slot_outlines,
+    wing_sections,
+)
 
 TYRE_WIDTH_M = 0.19  #: 16x7.5-10: 7.5 in section width
 RIM_RADIUS_M = 0.127  #: 10 in rim
 WHEEL_SEGMENTS = 72  #: facets round a wheel (5 deg)
 RING_POINTS = 48  #: points per body cross-section
-SECTION_POINTS = 40  #: points per airfoil surface (cosine spaced)
-DIFFUSER_ANGLE_DEG = 12.0
+DIFFUSER_ANGLE_DEG = 8.0  #: diffuser roof (12 to session 15: its inner half separated at default, docs/validation.md)
+DIFFUSER_SHELL_DEG = 12.0  #: the ramp's top, the fences and strakes (the car above as with the 12 deg roof)
 DIFFUSER_KINK_X_M = -1.07  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
 _UNION = OpType.Add
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Element:
-    """One wing element: NACA section, chord [m], incidence [deg] (trailing edge up: downforce)."""
-
-    naca: str
-    chord_m: float
-    incidence_deg: float
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class WingDesign:
-    """A multi-element inverted wing in the floor frame (x forward, z up from the ride-height line).
-
-    Each flap's leading edge sits ``overlap_m`` ahead of the previous element's trailing edge (along
-    that element's chord) and high enough that the slot (the closest approach of the two sections)
-    is ``gap_m``.
-    """
-
-    elements: tuple[Element, ...]
-    le_x_m: float  #: main element leading edge (most forward point of the wing)
-    bottom_z_m: float  #: lowest point of the main element (floor frame)
-    gap_m: float  #: slot gap [m]
-    overlap_m: float  #: slot overlap [m]
-    half_span_m: float  #: elements' half span (they reach into the endplates)
-    flap_inner_y_m: float  #: flaps run from here to the tip (0: full span)
-    endplate_y_m: float  #: endplates' inner face
-    endplate_t_m: float
-    endplate_margin_m: float  #: endplate outline: the elements' convex hull grown by this
-    endplate_bottom_z_m: float | None  #: None: the hull's bottom
-    endplate_top_z_m: float | None = None  #: the endplate's outline clipped at this height (None: the hull's top)
 
 
 #: Each flap's leading edge is set near the flow leaving the element ahead (incidence + trailing-edge camber slope:
@@ -103,62 +78,6 @@ REAR_WING = WingDesign(
               Element(naca="4412", chord_m=0.12, incidence_deg=66.0)),
     le_x_m=-1.208, bottom_z_m=0.690, gap_m=0.012, overlap_m=0.015, half_span_m=0.455, flap_inner_y_m=0.0,
     endplate_y_m=0.446, endplate_t_m=0.012, endplate_margin_m=0.015, endplate_bottom_z_m=0.45)
-
-
-# --- 2-D helpers -------------------------------------------------------------------------------------
-
-def _section(el: Element, le: np.ndarray) -> np.ndarray:
-    """Element outline in the (x, z) plane, counter-clockwise: inverted (suction side down), chord
-    running rearward from the leading edge *le*, trailing edge raised by the incidence."""
-    p = naca4_polygon(el.naca, SECTION_POINTS) * el.chord_m
-    x, z = -p[:, 0], -p[:, 1]  # two reflections: orientation kept
-    a = math.radians(el.incidence_deg)
-    return np.stack([le[0] + x * math.cos(a) + z * math.sin(a), le[1] - x * math.sin(a) + z * math.cos(a)], axis=1)
-
-
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points *p* (n, 2) to every segment a[i]-b[i] (m, 2): shape (n, m)."""
-    ab = b - a
-    t = np.clip(((p[:, None, :] - a[None]) * ab[None]).sum(-1) / (ab * ab).sum(-1)[None], 0.0, 1.0)
-    return np.linalg.norm(p[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=-1)
-
-
-def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
-    """Smallest distance between two closed polygon outlines (no containment test) [m]."""
-    pa, pb = p, np.roll(p, -1, axis=0)
-    qa, qb = q, np.roll(q, -1, axis=0)
-    return float(min(_seg_dist(p, qa, qb).min(), _seg_dist(q, pa, pb).min()))
-
-
-def wing_sections(w: WingDesign) -> list[np.ndarray]:
-    """The wing's element outlines (x, z) [m] in the floor frame, main element first (fresh copies)."""
-    return [s.copy() for s in _wing_sections(w)]
-
-
-@functools.lru_cache(maxsize=8)
-def _wing_sections(w: WingDesign) -> tuple[np.ndarray, ...]:
-    """:func:`wing_sections`, cached per design (read-only): the bisections take ~0.1 s a wing, and the wing
-    solids and the slot zones both need them."""
-    main = _section(w.elements[0], np.zeros(2))
-    main = main + np.array([w.le_x_m - main[:, 0].max(), w.bottom_z_m - main[:, 1].min()])
-    out = [main]
-    for prev_el, el in zip(w.elements[:-1], w.elements[1:], strict=True):
-        prev = out[-1]
-        a = math.radians(prev_el.incidence_deg)
-        d = np.array([-math.cos(a), math.sin(a)])  # previous chord, rearward
-        n = np.array([math.sin(a), math.cos(a)])  # its upward normal (the pressure side of an inverted wing)
-        te = 0.5 * (prev[0] + prev[-1])  # the outline starts and ends at the trailing edge
-        base = te - w.overlap_m * d
-        lo, hi = 0.0, 0.3
-        for _ in range(60):  # bisection on the height that gives the requested slot gap
-            mid = 0.5 * (lo + hi)
-            cand = _section(el, base + mid * n)
-            if polygon_distance(cand, prev) < w.gap_m:
-                lo = mid
-            else:
-                hi = mid
-        out.append(_section(el, base + hi * n))
-    return tuple(_readonly(a) for a in out)
 
 
 # --- 3-D helpers -------------------------------------------------------------------------------------
@@ -254,44 +173,6 @@ def wing_solid(w: WingDesign) -> Manifold:
     return _union(solids)
 
 
-#: slot refinement zones: the slot's neighbourhood is the parts of the two sections within this many slot
-#: gaps of each other, grown by SLOT_ZONE_MARGIN_M (a 12 mm slot: ~45 x 30 mm round the throat, the
-#: channel's entry above the element ahead and its exit under the flap)
-SLOT_ZONE_REACH_GAPS = 2.0
-SLOT_ZONE_MARGIN_M = 0.003
-
-
-def _densify(poly: np.ndarray, step_m: float) -> np.ndarray:
-    """A closed outline with extra points on every edge so that none is longer than *step_m*."""
-    a, b = poly, np.roll(poly, -1, axis=0)
-    pts = []
-    for p0, p1 in zip(a, b, strict=True):
-        n = max(1, int(math.ceil(float(np.linalg.norm(p1 - p0)) / step_m)))
-        t = np.arange(n)[:, None] / n
-        pts.append(p0 + t * (p1 - p0))
-    return np.concatenate(pts)
-
-
-def slot_outlines(w: WingDesign) -> list[np.ndarray]:
-    """Closed (x, z) outlines round each slot of *w* (between element i and i + 1), floor frame [m].
-
-    Each is the convex hull of the two sections' points that lie within SLOT_ZONE_REACH_GAPS slot gaps
-    of the other section, grown by SLOT_ZONE_MARGIN_M: the trailing edge of the element ahead, the
-    leading edge of the flap and the channel between them.
-    """
-    secs = wing_sections(w)
-    reach = SLOT_ZONE_REACH_GAPS * w.gap_m
-    out = []
-    for prev, nxt in zip(secs[:-1], secs[1:], strict=True):
-        dp, dn = _densify(prev, 0.001), _densify(nxt, 0.001)
-        near_p = dp[_seg_dist(dp, nxt, np.roll(nxt, -1, axis=0)).min(axis=1) <= reach]
-        near_n = dn[_seg_dist(dn, prev, np.roll(prev, -1, axis=0)).min(axis=1) <= reach]
-        hull = (CrossSection.hull_points(np.concatenate([near_p, near_n])).offset(SLOT_ZONE_MARGIN_M, JoinType.Round, 2.0, 8)
-                .simplify(2e-4))  # no near-coincident points: sliver facets once posed and written
-        out.append(np.asarray(hull.to_polygons()[0], dtype=np.float64))
-    return out
-
-
 def slot_zone_solids(w: WingDesign) -> list[Manifold]:
     """One closed solid per slot of *w*: its outline (:func:`slot_outlines`) over the flap's span, up to the
     endplates' inner faces (floor frame)."""
@@ -341,10 +222,10 @@ def body_solid(wheelbase_m: float) -> Manifold:
             + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
             + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
-    rise = (x0 - x1) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
-    ramp = _extrude_y(np.array([[x0, 0.0], [x1, rise], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
+    rise, roof = ((x0 - x1) * math.tan(math.radians(a)) for a in (DIFFUSER_SHELL_DEG, DIFFUSER_ANGLE_DEG))
+    ramp = _extrude_y(np.array([[x0, 0.0], [x1, roof], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
     xf = x0 - 0.03  # fences and strakes start just behind the ramp's kink, clear of the plate
-    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_ANGLE_DEG))
+    zf = (x0 - xf) * math.tan(math.radians(DIFFUSER_SHELL_DEG))
     fence_xz = np.array([[xf, 0.0], [x1, 0.0], [x1, rise + 0.04], [xf, zf + 0.03]])[::-1]
     fences = _extrude_y(fence_xz, 0.394, 0.406)
     strakes = _extrude_y(fence_xz, 0.155, 0.165)
@@ -468,7 +349,7 @@ def _slot_meshes() -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
     for part, w in (("front_wing", FRONT_WING), ("rear_wing", REAR_WING)):
         for i, solid in enumerate(slot_zone_solids(w), start=1):
             v, f = _arrays(solid)
-            out[f"slot_{part}_{i}"] = (part, _readonly(v), _readonly(f))
+            out[f"slot_{part}_{i}"] = (part, frozen_array(v), frozen_array(f))
     return out
 
 
@@ -483,7 +364,7 @@ def _sprung_meshes(wheelbase_m: float) -> dict[str, tuple[str, np.ndarray, np.nd
     out = {}
     for name, (role, solid) in solids.items():
         m = _mirror_exact(solid)
-        out[name] = (role, _readonly(np.asarray(m.vertices, dtype=np.float64)), _readonly(np.asarray(m.faces)))
+        out[name] = (role, frozen_array(np.asarray(m.vertices, dtype=np.float64)), frozen_array(np.asarray(m.faces)))
     return out
 
 
@@ -491,10 +372,4 @@ def _sprung_meshes(wheelbase_m: float) -> dict[str, tuple[str, np.ndarray, np.nd
 def _wheel_mesh(radius_m: float) -> tuple[np.ndarray, np.ndarray]:
     """A wheel about the y axis centred at the origin (read-only vertices, faces); cached."""
     v, f = _arrays(wheel_solid(radius_m).rotate([90.0, 0.0, 0.0]))  # axis z -> y
-    return _readonly(v), _readonly(f)
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a)
-    a.flags.writeable = False
-    return a
+    return frozen_array(v), frozen_array(f)

@@ -19,11 +19,11 @@ from cfdsetup.democar import (
     REAR_WING,
     TYRE_WIDTH_M,
     build_demo_car,
-    polygon_distance,
     radiator_boxes,
     wing_sections,
     wing_solid,
 )
+from cfdsetup.wingsections import polygon_distance
 from vehdyn.vehicle import Vehicle
 
 from .conftest import CASES
