@@ -69,9 +69,13 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                             roll_centre_height_m=g.roll_centre_height_m, straight=straight, speed_m_s=v,
                             extra_yaw_rad=extra_yaw_rad, extra_roll_rad=extra_roll_rad, extra_steer_rad=extra_steer_rad,
                             wheels=cadg.wheels if cadg is not None else None, wheel_width_m=WHEEL_WIDTH_DEFAULT_M,
-                            twin_direction_sign=1 if op.direction == "left" else -1)
+                            twin_direction_sign=1 if op.direction == "left" else -1,
+                            pose_as_turn=straight and cfg.straight_pose == "turn")
 
-    pose = pose_of(st, cfg.straight)
+    # a straight case posed as its turn takes the turn's roll, steer and sideslip (its warnings are the turn's)
+    turn_state = (op.solve(veh, log_warnings=False) if cfg.straight and (design or cfg.straight_pose == "turn")
+                  else None)
+    pose = pose_of(turn_state if cfg.straight_pose == "turn" else st, cfg.straight)
     part_levels = {n: (lo, hi) for n, lo, hi in cfg.mesh.part_levels}
     unknown = sorted(set(part_levels) - set(design))
     if unknown:
@@ -82,7 +86,8 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
         pm = m.copy()
         pm.apply_transform(pose.matrices[name])
         if role in SPRUNG_ROLES and float(pm.bounds[0, 2]) <= 0.0:
-            roll_deg = math.degrees((float(st["roll_rad"]) if st else 0.0) + extra_roll_rad)
+            posed_in = st if st is not None else (turn_state if cfg.straight_pose == "turn" else None)
+            roll_deg = math.degrees((float(posed_in["roll_rad"]) if posed_in else 0.0) + extra_roll_rad)
             raise GroundIntersectionError(f"geometry part {name} intersects the ground by {-1000 * float(pm.bounds[0, 2]):.1f} mm "
                                           f"at ride heights {1000 * rhf:.1f}/{1000 * rhr:.1f} mm "
                                           f"(front/rear) and roll {roll_deg:.3f} deg")
@@ -96,7 +101,8 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     # the twin's wing had the coarser gap mesh and the comparison mixed mesh with flow
     floor_levels = {}
     if cfg.straight and design:
-        turn = pose_of(op.solve(veh, log_warnings=False), False)  # the turn's warnings are not the twin's
+        assert turn_state is not None
+        turn = pose_of(turn_state, False)
         floor_levels = {gg.part: gg.level for gg in ground_gaps(
             [(p.name, p.role, transform_points(design[p.name][1].vertices, turn.matrices[p.name])) for p in posed], mesh)}
     # the gap's cells: the part's surface level, or its ground-gap box where that is finer
@@ -153,7 +159,8 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                        design_parts=design, parts=posed, pose=pose, sector=sector, zones=zones, boxes=boxes,
                        car_length_m=car_len, car_width_m=car_w, car_height_m=car_h, q_pa=0.5 * rho * v * v,
                        cad=cadg, clearances=clear, ride_height_m=(rhf, rhr), radiators=radiators, fans=fans,
-                       ground_gaps=tuple(gap_list))
+                       ground_gaps=tuple(gap_list),
+                       posed_state=turn_state if cfg.straight and cfg.straight_pose == "turn" else None)
 
 
 def slot_zones(design_zones: dict[str, tuple[str, Any]], posed: list[PartMesh], matrices: dict[str, Any],
@@ -216,10 +223,13 @@ def manifest(ctx: CaseContext, root: Path) -> dict[str, Any]:
         "csm_version": csm_version,
         "case": cfg.name,
         "straight": cfg.straight,
+        "straight_pose": cfg.straight_pose if cfg.straight else None,
         "inputs": _jsonable(cfg.raw),
         "vehicle": {"name": cfg.vehicle.name, "mass_kg": cfg.vehicle.mass_kg, "wheelbase_m": cfg.vehicle.wheelbase_m,
                     "front_weight_fraction": cfg.vehicle.front_weight_fraction, "tyre": cfg.vehicle.tyre.name},
         "operating_point": st,
+        # a straight case posed as its turn: the turn's state it takes the roll, steer and sideslip from
+        "straight_pose_state": ctx.posed_state.to_dict() if ctx.posed_state is not None else None,
         "speed_m_s": ctx.speed_m_s,
         "radius_m": ctx.radius_m,
         "omega_z_rad_s": ctx.omega_z_rad_s,

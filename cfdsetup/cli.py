@@ -64,6 +64,8 @@ def case_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--repair", action="store_true", help="repair open or inconsistently oriented CAD parts "
                    "(geometry.repair: true); what was changed is listed in manifest.json and summary.txt")
     p.add_argument("--straight", action="store_true", help="write the straight-line case (same car, same reference)")
+    p.add_argument("--pose-as-turn", action="store_true", help="with --straight (implied): the straight case posed as "
+                   "its turn (the turn's roll, steer and sideslip; straight_pose: turn)")
     p.add_argument("--no-preview", action="store_true", help="skip the preview PNGs")
     p.add_argument("--run", action="store_true", help="run the OpenFOAM case after writing it (./Allrun)")
     p.add_argument("--np", type=int, default=1, help="MPI processes for --run")
@@ -93,8 +95,10 @@ def case_main(argv: Sequence[str] | None = None) -> int:
                 # default applies (<= 100 and < iterations: intermediate fields). Setting it to the iterations,
                 # as csm did until session 5, left a --iterations run without intermediate writes
             raw["openfoam"] = of
-        if a.straight:
+        if a.straight or a.pose_as_turn:
             raw["straight"] = True
+        if a.pose_as_turn:
+            raw["straight_pose"] = "turn"
         apply_overrides(raw, radius_m=a.radius_m, speed_m_s=a.speed_m_s, lateral_accel_g=a.lateral_accel_g,
                         direction=a.direction, ride_height_front_m=a.ride_height_front_m,
                         ride_height_rear_m=a.ride_height_rear_m, repair=a.repair)
@@ -103,7 +107,8 @@ def case_main(argv: Sequence[str] | None = None) -> int:
         ctx = prepare_case(cfg)
         out = write_case(ctx, Path(a.output), force=a.force, previews=not a.no_preview)
         dt = time.perf_counter() - t0
-        kind = "straight-line" if cfg.straight else f"{cfg.operating_point.direction} turn R = {ctx.radius_m:g} m"
+        kind = ("straight-line" + (", posed as its turn" if ctx.posed_state is not None else "") if cfg.straight
+                else f"{cfg.operating_point.direction} turn R = {ctx.radius_m:g} m")
         print(f"csm case: wrote {out} ({kind}, V = {ctx.speed_m_s:.3f} m/s, {', '.join(cfg.solvers)}, "
               f"mesh preset {cfg.mesh.preset}) in {dt:.2f} s")
         if ctx.steady is not None:

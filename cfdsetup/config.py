@@ -162,6 +162,7 @@ class CaseConfig:
     vehicle: Vehicle
     operating_point: OperatingPoint
     straight: bool
+    straight_pose: Literal["level", "turn"]  #: a straight case's: level, or its turn's roll, steer, sideslip
     geometry: GeometrySpec
     domain: DomainSpec
     mesh: MeshSpec
@@ -183,12 +184,12 @@ class CaseConfig:
         veh = load_vehicle(data["vehicle"], base_dir, "vehicle")
         op = OperatingPoint.from_mapping(data["operating_point"] or {})
         straight = get_bool(data, "straight", "", False)
+        pose: Literal["level", "turn"] = get_choice(data, "straight_pose", "", ("level", "turn"), "level")
         geo = _geometry(data.get("geometry") or {}, base_dir)
         dom = _domain(data.get("domain") or {})
         mesh = _mesh(data.get("mesh") or {})
         solvers_raw = data.get("solvers", ["openfoam", "starccm"])
-        if isinstance(solvers_raw, str):
-            solvers_raw = [solvers_raw]
+        solvers_raw = [solvers_raw] if isinstance(solvers_raw, str) else solvers_raw
         if not isinstance(solvers_raw, list) or not solvers_raw:
             raise ConfigError("solvers: must be a list from openfoam, starccm")
         for s in solvers_raw:
@@ -205,7 +206,7 @@ class CaseConfig:
         l_ref = get_float(ref, "length_m", "reference", default=veh.aero.reference_length_m, lo=0.0, lo_open=True)
         if data.get("starccm") is not None:
             check_keys(data["starccm"], "starccm", optional=())
-        return cls(name=name, source=source, raw=dict(data), vehicle=veh, operating_point=op, straight=straight,
+        return cls(name=name, source=source, raw=dict(data), vehicle=veh, operating_point=op, straight=straight, straight_pose=pose,
                    geometry=geo, domain=dom, mesh=mesh, solvers=tuple(dict.fromkeys(solvers_raw)), openfoam=of,
                    reference_area_m2=a_ref, reference_length_m=l_ref)
 

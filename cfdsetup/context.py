@@ -61,3 +61,4 @@ class CaseContext:
     radiators: tuple[RadiatorZone, ...] = ()  #: posed radiator cores (role: radiator, or the demo car's)
     fans: tuple[FanZone, ...] = ()  #: posed fan discs (role: fan)
     ground_gaps: tuple[GroundGap, ...] = ()  #: ground-gap refinement boxes (a straight twin's: its turn's levels at least)
+    posed_state: SteadyState | None = None  #: a straight case posed as its turn (straight_pose: turn): the turn's state

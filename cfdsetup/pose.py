@@ -119,7 +119,7 @@ def compute_pose(veh: Vehicle, st: SteadyState | None, part_roles: dict[str, str
                  design_ride_height_rear_m: float, roll_centre_height_m: float, straight: bool = False,
                  speed_m_s: float | None = None, extra_yaw_rad: float = 0.0, extra_roll_rad: float = 0.0,
                  extra_steer_rad: float = 0.0, wheels: Mapping[str, WheelGeometry] | None = None,
-                 wheel_width_m: float = 0.19, twin_direction_sign: int = 1) -> Pose:
+                 wheel_width_m: float = 0.19, twin_direction_sign: int = 1, pose_as_turn: bool = False) -> Pose:
     """The operation list and the composed matrices for every part (design frame -> lab frame).
 
     *wheels* (by role, design frame), when given, are the wheels measured from the CAD: the steer
@@ -128,7 +128,12 @@ def compute_pose(veh: Vehicle, st: SteadyState | None, part_roles: dict[str, str
 
     *twin_direction_sign* (straight case only): +1 twin of a left turn, -1 of a right turn. The twin's
     "toward the centre" is then the side the turn's centre is on (the car's left for a left turn), so
-    side forces and yaw moments of the twin and the turn share one sign convention.
+    side forces and yaw moments of the twin and the turn share one sign convention; extra roll, steer and
+    yaw turn the same way as in the turn.
+
+    *pose_as_turn* (straight case only, *st* the turn's state): the straight car posed as in its turn,
+    with the turn's roll, steer angles (inner, outer) and sideslip, but R = 0 and Omega = 0: a straight
+    case that differs from its turn by the rotating frame alone (the path's curvature), not by the pose.
     """
     L = veh.wheelbase_m
     a = veh.cg_to_front_m
@@ -143,11 +148,18 @@ def compute_pose(veh: Vehicle, st: SteadyState | None, part_roles: dict[str, str
         x0 = 0.0 if role in ("wheel_FL", "wheel_FR") else -L
         tr = veh.track_front_m if role in ("wheel_FL", "wheel_FR") else veh.track_rear_m
         return np.array([x0, tr / 2 * (1 if role[-1] == "L" else -1), rw])
+    if pose_as_turn and (not straight or st is None):
+        raise ValueError("pose_as_turn: a straight case with its turn's steady state")
     if straight:
-        s = 1
+        s = 1 if twin_direction_sign >= 0 else -1
         R = 0.0
         beta = roll = 0.0
         d_fl = d_fr = 0.0
+        if pose_as_turn:
+            assert st is not None
+            beta, roll = float(st["sideslip_rad"]), float(st["roll_rad"])
+            d_in, d_out = float(st["steer_inner_rad"]), float(st["steer_outer_rad"])
+            d_fl, d_fr = (d_in, d_out) if s > 0 else (d_out, d_in)
         om = 0.0
         v = float(speed_m_s if speed_m_s is not None else (st["speed_m_s"] if st else 0.0))
     else:
@@ -226,7 +238,8 @@ def compute_pose(veh: Vehicle, st: SteadyState | None, part_roles: dict[str, str
         axle /= np.linalg.norm(axle)
         contact = c[:3] - np.array([0.0, 0.0, r_roll])
         if straight:
-            u_ground = -v * np.asarray(heading)  # ground moves backward relative to the car
+            # the ground (and the air) move against the path, whatever the car's yaw: at rest in the lab
+            u_ground = -v * np.array([0.0, 1.0, 0.0])
         else:
             u_ground = -np.cross([0.0, 0.0, om], contact)  # ground at rest in the lab, seen from the rotating frame
         # contact velocity of the spinning wheel: w axle x (-rw z) = -w rw (axle x z); match along the heading

@@ -66,6 +66,11 @@ def summary_text(ctx: CaseContext) -> str:
     add("Operating point")
     if cfg.straight:
         add(f"  straight line, V = {ctx.speed_m_s:.3f} m/s")
+        if ctx.posed_state is not None:
+            d = ctx.posed_state.to_dict()
+            add(f"  posed as its {cfg.operating_point.direction} turn R = {d['radius_m']:g} m (straight_pose: turn): steer "
+                f"inner/outer {d['steer_inner_deg']:.3f}/{d['steer_outer_deg']:.3f} deg, sideslip {d['sideslip_deg']:.4f} deg, "
+                f"roll {d['roll_deg']:.4f} deg; no rotating frame")
     else:
         assert ctx.steady is not None
         d = ctx.steady.to_dict()

@@ -34,22 +34,28 @@ from .run import run_case, solver_results
 
 log = logging.getLogger(__name__)
 
-#: (label, case file, straight?, mesh overrides); pairs compared below. The *_shift cases are their base
-#: case with the background grid moved by half a cell along and across the path (same cell size): the
-#: difference measures mesh-placement noise.
-CASES: tuple[tuple[str, str, bool, dict[str, Any]], ...] = (
-    ("r250", "r250.yaml", False, {}),
-    ("r250_shift", "r250.yaml", False, {"grid_offset_cells": 0.5}),
-    ("straight20", "r250.yaml", True, {}),
-    ("straight20_shift", "r250.yaml", True, {"grid_offset_cells": 0.5}),
-    ("skidpad_srf", "skidpad_srf.yaml", False, {}),
-    ("skidpad_srf_shift", "skidpad_srf.yaml", False, {"grid_offset_cells": 0.5}),
-    ("straight11", "skidpad_srf.yaml", True, {}),
-    ("skidpad_mrf", "skidpad_mrf.yaml", False, {}),
+#: (label, case file, straight?, mesh overrides, top-level overrides); pairs compared below. The *_shift cases
+#: are their base case with the background grid moved by half a cell along and across the path (same cell
+#: size): the difference measures mesh-placement noise. The *_posed cases are the straight case posed as
+#: the turn (its roll, steer and sideslip, no rotating frame): against them the turn differs by the frame alone.
+SHIFT = {"grid_offset_cells": 0.5}
+POSED = {"straight_pose": "turn"}
+CASES: tuple[tuple[str, str, bool, dict[str, Any], dict[str, Any]], ...] = (
+    ("r250", "r250.yaml", False, {}, {}),
+    ("r250_shift", "r250.yaml", False, SHIFT, {}),
+    ("straight20", "r250.yaml", True, {}, {}),
+    ("straight20_shift", "r250.yaml", True, SHIFT, {}),
+    ("straight20_posed", "r250.yaml", True, {}, POSED),
+    ("straight20_posed_shift", "r250.yaml", True, SHIFT, POSED),
+    ("skidpad_srf", "skidpad_srf.yaml", False, {}, {}),
+    ("skidpad_srf_shift", "skidpad_srf.yaml", False, SHIFT, {}),
+    ("straight11", "skidpad_srf.yaml", True, {}, {}),
+    ("skidpad_mrf", "skidpad_mrf.yaml", False, {}, {}),
 )
 #: (case, reference, text, the case whose shifted twin gives the mesh-placement noise of this comparison,
 #: placement means: each side the mean of its case and its shifted twin when both twins are there, see compare)
 PAIRS = (("r250", "straight20", "R = 250 m vs straight, 20 m/s", "straight20", True),
+         ("r250", "straight20_posed", "R = 250 m vs straight posed as the turn, 20 m/s", "straight20_posed", True),
          ("skidpad_srf", "straight11", "skidpad R = 8.125 m vs straight, 11 m/s", "skidpad_srf", False),
          ("skidpad_mrf", "skidpad_srf", "skidpad MRF vs SRF", "skidpad_srf", False))
 KEYS = ("cla_m2", "cda_m2", "side_area_m2", "balance_front", "yaw_moment_nm")
@@ -82,10 +88,11 @@ def build_and_run(out: Path, preset: str, labels: Sequence[str] | None = None, n
     src = cases_dir() / "validation"
     todo: list[tuple[str, Path, bool]] = []  # (label, case, carry the run on)
     cases: dict[str, Path] = {}
-    for label, fname, straight, mesh_over in CASES:
+    for label, fname, straight, mesh_over, top_over in CASES:
         if labels and label not in labels:
             continue
         raw = load_yaml(src / fname)
+        raw.update(top_over)
         raw["name"] = label
         raw["straight"] = straight
         raw["mesh"] = dict(raw.get("mesh") or {}, preset=preset, **mesh_over)

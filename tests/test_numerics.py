@@ -602,3 +602,70 @@ def test_summary_says_which_walls_get_layers(preset) -> None:
         n = stacks[name].n_layers
         assert line.endswith(f", {n} prism layers" if n else ", no prism layers (mesh.aero_layers false)"), line
     assert (stacks["front_wing"].n_layers > 0) is (preset == "coarse")
+
+
+@pytest.mark.parametrize("direction", ["left", "right"])
+def test_straight_case_posed_as_its_turn(direction) -> None:
+    # straight_pose: turn: the straight car with its turn's roll, steer and sideslip, no rotating frame. Reference:
+    # the turn itself: every posed part is the turn's part moved by the turn's radius along x (the pose in the
+    # car's frame is the same), and each wheel rolls at V cos(theta) / r, theta its heading from the path:
+    # the rear wheels yawed by the sideslip, the fronts by steer - sideslip (in the turn's sense)
+    import copy
+    from pathlib import Path
+
+    import yaml
+
+    from cfdsetup.case import prepare_case
+    from cfdsetup.config import CaseConfig
+    from cfdsetup.summary import summary_text
+
+    cases = Path(__file__).resolve().parent.parent / "cases"
+    raw = yaml.safe_load((cases / "skidpad.yaml").read_text())
+    raw.update({"mesh": {"preset": "coarse"}, "solvers": ["openfoam"]})
+    raw["operating_point"] = dict(raw["operating_point"], direction=direction)
+    turn = prepare_case(CaseConfig.from_mapping(raw, cases))
+    posed = prepare_case(CaseConfig.from_mapping(copy.deepcopy(raw) | {"straight": True, "straight_pose": "turn"}, cases))
+    level = prepare_case(CaseConfig.from_mapping(copy.deepcopy(raw) | {"straight": True}, cases))
+    s = 1.0 if direction == "left" else -1.0
+    assert turn.steady is not None and posed.steady is None and posed.omega_z_rad_s == 0.0
+    shift = np.array([s * turn.radius_m, 0.0, 0.0])
+    for pt, pp in zip(turn.parts, posed.parts, strict=True):
+        assert pt.name == pp.name
+        assert np.allclose(pp.mesh.vertices + shift, pt.mesh.vertices, rtol=0, atol=1e-9), pt.name
+    # the level twin is not posed: its parts are not the turn's (the roll alone moves the body by millimetres)
+    body = [p.name for p in level.parts].index("body")
+    assert np.abs(level.parts[body].mesh.vertices + shift - turn.parts[body].mesh.vertices).max() > 1e-3
+    st = turn.steady
+    beta, v = float(st["sideslip_rad"]), posed.speed_m_s
+    inner, outer = float(st["steer_inner_rad"]), float(st["steer_outer_rad"])
+    steer = {"FL": inner, "FR": outer} if direction == "left" else {"FL": outer, "FR": inner}
+    for w in posed.pose.wheels:
+        sense = 1.0 if np.cross(w.axis, [0.0, 0.0, 1.0])[1] > 0 else -1.0  # the CAD's axis may point either way
+        t = sense * np.cross(w.axis, [0.0, 0.0, 1.0])  # rolling direction, forward
+        theta = math.atan2(-t[0], t[1])  # counter-clockwise from +y (the path)
+        want = s * (steer[w.role[-2:]] - beta) if w.role[-2] == "F" else -s * beta
+        assert theta == pytest.approx(want, abs=1e-12), w.role
+        assert sense * w.omega_rad_s * w.rolling_radius_m == pytest.approx(v * math.cos(want), rel=1e-12), w.role
+    assert posed.pose.to_centre == turn.pose.to_centre
+    assert f"posed as its {direction} turn R = 8.125 m" in summary_text(posed)
+    with pytest.raises(ConfigError, match=r"straight_pose = 'rolled': must be one of level, turn"):
+        CaseConfig.from_mapping(copy.deepcopy(raw) | {"straight": True, "straight_pose": "rolled"}, cases)
+
+
+def test_pose_as_turn_from_the_command_line(tmp_path) -> None:
+    # csm case --pose-as-turn (implies --straight): the manifest says so and holds the turn's state it is posed in
+    from vehdyn.cli import main
+
+    from .conftest import CASES
+
+    out = tmp_path / "posed"
+    assert main(["case", str(CASES / "skidpad.yaml"), "-o", str(out), "--solver", "openfoam", "--no-preview",
+                 "--preset", "coarse", "--pose-as-turn"]) == 0
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["straight"] is True and man["straight_pose"] == "turn" and man["omega_z_rad_s"] == 0.0
+    assert man["operating_point"] is None  # a straight case has no operating point of its own
+    ref = json.loads(subprocess.run([sys.executable, "-m", "vehdyn.cli", "solve", str(CASES / "skidpad.yaml"), "--json"],
+                                    capture_output=True, text=True, check=True).stdout)
+    for k in ("roll_deg", "sideslip_deg", "steer_inner_deg", "steer_outer_deg"):
+        assert man["straight_pose_state"][k] == pytest.approx(ref[k], rel=1e-12), k
+    assert "posed as its left turn" in (out / "summary.txt").read_text()

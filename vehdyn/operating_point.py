@@ -70,8 +70,8 @@ class OperatingPoint:
 
 
 #: the top-level keys of a cornering case file (cfdsetup's schema uses this one list; csm solve checks it too)
-CASE_TOP_KEYS = ("name", "description", "operating_point", "vehicle", "straight", "geometry", "domain", "mesh",
-                 "solvers", "openfoam", "starccm", "reference")
+CASE_TOP_KEYS = ("name", "description", "operating_point", "vehicle", "straight", "straight_pose", "geometry", "domain",
+                 "mesh", "solvers", "openfoam", "starccm", "reference")
 
 
 def load_case_vehicle(path: str | Path) -> tuple[dict[str, Any], Vehicle, OperatingPoint | None]:
