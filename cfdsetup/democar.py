@@ -57,7 +57,7 @@ WHEEL_SEGMENTS = 72  #: facets round a wheel (5 deg)
 RING_POINTS = 48  #: points per body cross-section
 DIFFUSER_ANGLE_DEG = 8.0  #: diffuser roof (12 to session 15: its inner half separated at default, docs/validation.md)
 DIFFUSER_SHELL_DEG = 12.0  #: the ramp's top, the fences and strakes (the car above as with the 12 deg roof)
-DIFFUSER_KINK_X_M = -1.07  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
+DIFFUSER_KINK_X_M = -0.95  #: where the flat floor turns up into the diffuser (design frame, x from the front axle)
 _UNION = OpType.Add
 
 
@@ -219,8 +219,8 @@ def body_solid(wheelbase_m: float) -> Manifold:
             + CrossSection.square([-0.30 - xe, 1.20]).translate([xe, -0.60])  # floor: x in [xe, -0.30]
             # ledges outboard of the diffuser to 60 mm short of the rear tyres: 3 mm into the ramp and fences,
             # 10 mm inside the floor's edge (no shared faces)
-            + CrossSection.square([0.23, 0.193]).translate([-1.30, 0.397])
-            + CrossSection.square([0.23, 0.193]).translate([-1.30, -0.59]))
+            + CrossSection.square([x0 + 1.30, 0.193]).translate([-1.30, 0.397])
+            + CrossSection.square([x0 + 1.30, 0.193]).translate([-1.30, -0.59]))
     plate = Manifold.extrude(plan, t)
     rise, roof = ((x0 - x1) * math.tan(math.radians(a)) for a in (DIFFUSER_SHELL_DEG, DIFFUSER_ANGLE_DEG))
     ramp = _extrude_y(np.array([[x0, 0.0], [x1, roof], [x1, rise + 0.015], [x0, 0.015]])[::-1], -0.40, 0.40)
