@@ -168,7 +168,8 @@ def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | No
     For each coefficient k: delta = a_k - b_k (and in % of |b_k|); band = sqrt(m^2 + u_a^2 + u_b^2),
     m the mesh-placement noise (|c - c_shift| of *noise_case* and its half-cell-shifted twin: one sample
     of the difference two placements make, i.e. of the noise in a difference of two cases), u_a, u_b
-    the iteration uncertainties of the two tail means (:func:`cfdsetup.results.verdict`). Without the
+    the iteration uncertainties of the two tail means (:func:`cfdsetup.results.verdict`). A twin that diverged
+    or has no finite coefficients counts as missing (:func:`usable`). Without the
     shifted twin the band holds the iteration part only and ``mesh_noise`` is nan. ``resolved``: |delta|
     exceeds the band.
 
@@ -181,7 +182,7 @@ def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | No
     reference alone does not see (docs/validation.md, session 17). Without both twins it is the single
     comparison above; ``placement_means`` in the result says which was made.
     """
-    means = placement_means and all(all((res.get(f"{x}_shift") or {}).get(k) is not None for k in BAND_KEYS) for x in (a, b))
+    means = placement_means and all(usable(res.get(f"{x}_shift")) for x in (a, b))
     out: dict[str, Any] = {"case": a, "reference": b, "placement_means": means}
     if means:
         ra2, rb2 = res[f"{a}_shift"], res[f"{b}_shift"]
@@ -195,13 +196,21 @@ def compare(res: dict[str, dict[str, Any]], a: str, b: str, noise_case: str | No
     ra, rb = res[a], res[b]
     shift = res.get(f"{noise_case}_shift") if noise_case else None
     base = res.get(noise_case) if noise_case else None
+    pair = usable(shift) and usable(base)
     for k in BAND_KEYS:
         d = float(ra[k]) - float(rb[k])
-        m = (abs(float(shift[k]) - float(base[k])) if shift and base and shift.get(k) is not None and base.get(k) is not None
-             else math.nan)
+        m = abs(float(shift[k]) - float(base[k])) if pair and shift and base else math.nan
         u = math.hypot(float(ra.get(f"{k}_unc", math.nan)), float(rb.get(f"{k}_unc", math.nan)))
         out[k] = _band_entry(d, abs(float(rb[k])), m, u)
     return out
+
+
+def usable(r: dict[str, Any] | None) -> bool:
+    """A case summary with every band coefficient finite and a solve that did not diverge (a diverged twin's
+    numbers are no placement noise: one at 1e5 m² made a 2e5 % band, session 18)."""
+    if not r or r.get("diverged"):
+        return False
+    return all(r.get(k) is not None and math.isfinite(float(r[k])) for k in BAND_KEYS)
 
 
 def _band_entry(d: float, ref: float, m: float, u: float) -> dict[str, Any]:
@@ -364,7 +373,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
            "|---|---|---|---|---|---|"]
     for preset, res in results.items():
         for a, b, text, noise, means in PAIRS:
-            if a in res and b in res and res[a].get("cla_m2") is not None and res[b].get("cla_m2") is not None:
+            if usable(res.get(a)) and usable(res.get(b)):
                 c = compare(res, a, b, noise, placement_means=means)
                 text = f"{text} (means of two grid placements)" if c["placement_means"] else text
 
@@ -378,7 +387,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
     cases_by_label: dict[str, dict[str, Any]] = {}
     for preset, res in results.items():
         for label, r in res.items():
-            if r.get("cla_m2") is not None and r.get("cells"):
+            if usable(r) and r.get("cells"):
                 cases_by_label.setdefault(label, {})[preset] = r
     study = [(lb, pr) for lb, pr in cases_by_label.items() if len(pr) >= 2]
     if study:

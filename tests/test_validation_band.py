@@ -88,6 +88,13 @@ def test_placement_means_band_of_two_grid_placements_each_side() -> None:
     assert compare(res, "a", "b", "b", placement_means=True)["cda_m2"]["delta"] == pytest.approx(0.05)
     res["a_shift"] = {"status": "failed"}
     assert compare(res, "a", "b", "b", placement_means=True)["placement_means"] is False
+    # a twin whose solve diverged is no placement sample (session 18: a posed straight twin at 1.5e5 m2 CLA gave a
+    # 2e5 % band): the means fall back to the single comparison, and the single one has no mesh part from it
+    res["a_shift"] = _case(1.7, 1.17, 0.01)
+    res["b_shift"] = dict(_case(1.5e5, 1.2e4, 3e5), diverged=True)
+    assert compare(res, "a", "b", "b", placement_means=True)["placement_means"] is False
+    single = compare(res, "a", "b", "b")
+    assert math.isnan(single["cda_m2"]["mesh_noise"]) and single["cda_m2"]["band"] == pytest.approx(math.hypot(0.01, 0.01))
 
 
 def test_report_lists_bands_and_mesh_study(tmp_path) -> None:
@@ -101,6 +108,10 @@ def test_report_lists_bands_and_mesh_study(tmp_path) -> None:
     assert "| medium | R = 250 m vs straight, 20 m/s |" in text
     assert "Mesh study" in text and "needs 3 levels" in text
     assert (tmp_path / "summary.csv").is_file()
+    # a diverged case is no comparison: its row is left out (its case row, with its verdict, stays)
+    results["medium"]["straight20"] = dict(results["medium"]["straight20"], diverged=True, cla_m2=1.5e5)
+    text = write_report(tmp_path, results).read_text()
+    assert "| medium | R = 250 m vs straight, 20 m/s |" not in text and "| medium | straight20 |" in text
 
 
 def test_fine_level_is_a_buildable_slurm_sweep(tmp_path) -> None:
