@@ -644,8 +644,10 @@ def test_straight_case_posed_as_its_turn(direction) -> None:
         t = sense * np.cross(w.axis, [0.0, 0.0, 1.0])  # rolling direction, forward
         theta = math.atan2(-t[0], t[1])  # counter-clockwise from +y (the path)
         want = s * (steer[w.role[-2:]] - beta) if w.role[-2] == "F" else -s * beta
-        assert theta == pytest.approx(want, abs=1e-12), w.role
-        assert sense * w.omega_rad_s * w.rolling_radius_m == pytest.approx(v * math.cos(want), rel=1e-12), w.role
+        # 1e-9 rad: the demo car's wheel axes are measured from its CAD (a fit to the wheel's vertices), exact to that
+        # fit's round-off (1.1e-12 rad with numpy 1.24 / trimesh 4.6, the floors; 0 with the current versions)
+        assert theta == pytest.approx(want, abs=1e-9), w.role
+        assert sense * w.omega_rad_s * w.rolling_radius_m == pytest.approx(v * math.cos(want), rel=1e-9), w.role
     assert posed.pose.to_centre == turn.pose.to_centre
     assert f"posed as its {direction} turn R = 8.125 m" in summary_text(posed)
     with pytest.raises(ConfigError, match=r"straight_pose = 'rolled': must be one of level, turn"):
