@@ -72,10 +72,12 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                             twin_direction_sign=1 if op.direction == "left" else -1,
                             pose_as_turn=straight and cfg.straight_pose == "turn")
 
-    # a straight case posed as its turn takes the turn's roll, steer and sideslip (its warnings are the turn's)
+    # a straight case posed as its turn takes the turn's roll, steer and sideslip (its warnings are the turn's);
+    # straight_pose is ignored for a turn
     turn_state = (op.solve(veh, log_warnings=False) if cfg.straight and (design or cfg.straight_pose == "turn")
                   else None)
-    pose = pose_of(turn_state if cfg.straight_pose == "turn" else st, cfg.straight)
+    posed_by = turn_state if cfg.straight and cfg.straight_pose == "turn" else None
+    pose = pose_of(posed_by if posed_by is not None else st, cfg.straight)
     part_levels = {n: (lo, hi) for n, lo, hi in cfg.mesh.part_levels}
     unknown = sorted(set(part_levels) - set(design))
     if unknown:
@@ -86,8 +88,8 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
         pm = m.copy()
         pm.apply_transform(pose.matrices[name])
         if role in SPRUNG_ROLES and float(pm.bounds[0, 2]) <= 0.0:
-            posed_in = st if st is not None else (turn_state if cfg.straight_pose == "turn" else None)
-            roll_deg = math.degrees((float(posed_in["roll_rad"]) if posed_in else 0.0) + extra_roll_rad)
+            posed_in = st if st is not None else posed_by
+            roll_deg = math.degrees((float(posed_in["roll_rad"]) if posed_in is not None else 0.0) + extra_roll_rad)
             raise GroundIntersectionError(f"geometry part {name} intersects the ground by {-1000 * float(pm.bounds[0, 2]):.1f} mm "
                                           f"at ride heights {1000 * rhf:.1f}/{1000 * rhr:.1f} mm "
                                           f"(front/rear) and roll {roll_deg:.3f} deg")
@@ -160,7 +162,7 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                        car_length_m=car_len, car_width_m=car_w, car_height_m=car_h, q_pa=0.5 * rho * v * v,
                        cad=cadg, clearances=clear, ride_height_m=(rhf, rhr), radiators=radiators, fans=fans,
                        ground_gaps=tuple(gap_list),
-                       posed_state=turn_state if cfg.straight and cfg.straight_pose == "turn" else None)
+                       posed_state=posed_by)
 
 
 def slot_zones(design_zones: dict[str, tuple[str, Any]], posed: list[PartMesh], matrices: dict[str, Any],

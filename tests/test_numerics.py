@@ -649,6 +649,9 @@ def test_straight_case_posed_as_its_turn(direction) -> None:
         assert theta == pytest.approx(want, abs=1e-9), w.role
         assert sense * w.omega_rad_s * w.rolling_radius_m == pytest.approx(v * math.cos(want), rel=1e-9), w.role
     assert posed.pose.to_centre == turn.pose.to_centre
+    # ignored for a turn: the same pose as without it
+    turn2 = prepare_case(CaseConfig.from_mapping(copy.deepcopy(raw) | {"straight_pose": "turn"}, cases))
+    assert turn2.posed_state is None and all(np.array_equal(turn2.pose.matrices[n], m) for n, m in turn.pose.matrices.items())
     assert f"posed as its {direction} turn R = 8.125 m" in summary_text(posed)
     with pytest.raises(ConfigError, match=r"straight_pose = 'rolled': must be one of level, turn"):
         CaseConfig.from_mapping(copy.deepcopy(raw) | {"straight": True, "straight_pose": "rolled"}, cases)
