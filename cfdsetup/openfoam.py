@@ -133,7 +133,7 @@ def write_openfoam_case(out: Path, inputs: OpenFOAMInputs) -> list[Path]:
                                                 fans=i.fans))
     put("system/fvSchemes", render("openfoam", "fvSchemes.j2", **base, velocity_field=vel,
                                    # linearUpwind: exact for the linear (solid-body) still-air field; upwind is not
-                                   u_scheme="linearUpwind grad(" + vel + ")"))
+                                   u_scheme="linearUpwind limited"))
     put("system/fvSolution", render("openfoam", "fvSolution.j2", **base, velocity_field=vel))
     put("system/decomposeParDict", render("openfoam", "decomposeParDict.j2", **base, n_procs=max(1, n_procs)))
     put("constant/transportProperties", render("openfoam", "transportProperties.j2", **base, nu=NU_AIR_M2_S))
