@@ -335,6 +335,8 @@ def residual_figure(case: Path, title: str) -> Figure:
 
 
 def _verdict_word(r: dict[str, Any]) -> str:
+    if r.get("diverged"):
+        return "diverged"
     if r.get("converged"):
         return "converged"
     if r.get("statistically_steady"):
@@ -347,7 +349,7 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
     for preset, res in results.items():
         for label, r in res.items():
             rows.append({"preset": preset, "case": label, **{k: r.get(k) for k in ("status", "cells", "seconds", "iterations",
-                                                                                 "converged", "statistically_steady") + KEYS},
+                                                                                 "converged", "statistically_steady", "diverged") + KEYS},
                          **{f"{k}_unc": r.get(f"{k}_unc") for k in BAND_KEYS}, "layer_coverage_pct": r.get("layer_coverage_pct"),
                          "checkmesh_ok": r.get("checkmesh_ok")})
     with (out / "summary.csv").open("w", newline="") as fh:
@@ -361,6 +363,8 @@ def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Pa
         return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "-"
 
     for r in rows:
+        if r.get("diverged"):  # its coefficients are those of a lost field (1e8 m2): not printed as numbers
+            r = {**r, **{k: None for k in KEYS}, **{f"{k}_unc": None for k in BAND_KEYS}}
         unc = {k: f(r.get(f"{k}_unc"), ".4f") for k in BAND_KEYS}
         md.append(f"| {r['preset']} | {r['case']} | {r['cells']} | {f(r['layer_coverage_pct'], '.1f')} | "
                   f"{'OK' if r['checkmesh_ok'] else ('FAILED' if r['checkmesh_ok'] is False else '-')} | {f(r['seconds'], '.0f')} | "

@@ -112,6 +112,9 @@ def test_report_lists_bands_and_mesh_study(tmp_path) -> None:
     results["medium"]["straight20"] = dict(results["medium"]["straight20"], diverged=True, cla_m2=1.5e5)
     text = write_report(tmp_path, results).read_text()
     assert "| medium | R = 250 m vs straight, 20 m/s |" not in text and "| medium | straight20 |" in text
+    # ... and that row says so, with no coefficient printed (a lost field's 1.5e5 m2 is no result to read)
+    row = next(ln for ln in text.splitlines() if ln.startswith("| medium | straight20 |"))
+    assert row.endswith("| diverged |") and "150000" not in row and "1.5e" not in row, row
 
 
 def test_fine_level_is_a_buildable_slurm_sweep(tmp_path) -> None:
