@@ -72,11 +72,12 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                             twin_direction_sign=1 if op.direction == "left" else -1,
                             pose_as_turn=straight and cfg.straight_pose == "turn")
 
-    # a straight case posed as its turn takes the turn's roll, steer and sideslip (its warnings are the turn's);
-    # straight_pose is ignored for a turn
-    turn_state = (op.solve(veh, log_warnings=False) if cfg.straight and (design or cfg.straight_pose == "turn")
-                  else None)
-    posed_by = turn_state if cfg.straight and cfg.straight_pose == "turn" else None
+    # a straight case posed as its turn takes the turn's roll, steer and sideslip, and so its warnings (a saturated
+    # turn's pose is a saturated pose); a level twin only borrows the turn's gap levels, silently. straight_pose is
+    # ignored for a turn
+    pose_as_turn = cfg.straight and cfg.straight_pose == "turn"
+    turn_state = (op.solve(veh, log_warnings=pose_as_turn) if cfg.straight and (design or pose_as_turn) else None)
+    posed_by = turn_state if pose_as_turn else None
     pose = pose_of(posed_by if posed_by is not None else st, cfg.straight)
     part_levels = {n: (lo, hi) for n, lo, hi in cfg.mesh.part_levels}
     unknown = sorted(set(part_levels) - set(design))

@@ -263,6 +263,10 @@ def test_both_axles_saturated_case_is_warned(tmp_path: Path, capsys) -> None:
     assert main(["case", str(p), "-o", str(tmp_path / "t"), "--solver", "openfoam", "--no-preview",
                  "--preset", "coarse", "--straight"]) == 0
     assert "saturate" not in capsys.readouterr().err
+    # ... but a twin posed as that turn is posed at the saturated state: it says so, once
+    assert main(["case", str(p), "-o", str(tmp_path / "pt"), "--solver", "openfoam", "--no-preview",
+                 "--preset", "coarse", "--pose-as-turn"]) == 0
+    assert capsys.readouterr().err.count("both axles saturate") == 1
 
 
 def test_folder_appearing_while_csm_case_writes_is_kept(tmp_path: Path, capsys, monkeypatch) -> None:
