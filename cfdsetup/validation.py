@@ -346,10 +346,10 @@ def _verdict_word(r: dict[str, Any]) -> str:
 
 def write_report(out: Path, results: dict[str, dict[str, dict[str, Any]]]) -> Path:
     rows = []
+    cols = ("status", "cells", "seconds", "iterations", "converged", "statistically_steady", "diverged") + KEYS
     for preset, res in results.items():
         for label, r in res.items():
-            rows.append({"preset": preset, "case": label, **{k: r.get(k) for k in ("status", "cells", "seconds", "iterations",
-                                                                                 "converged", "statistically_steady", "diverged") + KEYS},
+            rows.append({"preset": preset, "case": label, **{k: r.get(k) for k in cols},
                          **{f"{k}_unc": r.get(f"{k}_unc") for k in BAND_KEYS}, "layer_coverage_pct": r.get("layer_coverage_pct"),
                          "checkmesh_ok": r.get("checkmesh_ok")})
     with (out / "summary.csv").open("w", newline="") as fh:
