@@ -674,3 +674,34 @@ def test_pose_as_turn_from_the_command_line(tmp_path) -> None:
     for k in ("roll_deg", "sideslip_deg", "steer_inner_deg", "steer_outer_deg"):
         assert man["straight_pose_state"][k] == pytest.approx(ref[k], rel=1e-12), k
     assert "posed as its left turn" in (out / "summary.txt").read_text()
+
+
+def test_turn_and_twin_limit_only_the_convection_gradient(tmp_path) -> None:
+    # session 19: SRFSimpleFoam's turbulence model holds the absolute velocity, so the turbulence model's and
+    # the forces objects' gradients are named grad(U) in a turn as in its twin. A scheme entry for grad(U) or
+    # grad(Urel) would treat the two differently (it did: the twin ran them limited, 1.3-1.4x slower); the
+    # convection names its limited gradient instead. Both cases' fvSchemes must then be one text up to the name.
+    import copy
+    from pathlib import Path
+
+    import yaml
+
+    from cfdsetup.case import prepare_case, write_case
+    from cfdsetup.config import CaseConfig
+
+    cases = Path(__file__).resolve().parent.parent / "cases"
+    raw = yaml.safe_load((cases / "skidpad.yaml").read_text())
+    raw.update({"mesh": {"preset": "coarse"}, "solvers": ["openfoam"]})
+    text = {}
+    for label, straight in (("turn", False), ("twin", True)):
+        r = copy.deepcopy(raw) | {"straight": straight}
+        out = write_case(prepare_case(CaseConfig.from_mapping(r, cases)), tmp_path / label, previews=False)
+        text[label] = (out / "openfoam" / "system" / "fvSchemes").read_text()
+    assert "div(phi,Urel) bounded Gauss linearUpwind limited;" in text["turn"]
+    assert "div(phi,U) bounded Gauss linearUpwind limited;" in text["twin"]
+    for t in text.values():
+        entries = [ln.split() for ln in t.split("gradSchemes", 1)[1].split("}", 1)[0].splitlines()]
+        names = {e[0]: " ".join(e[1:]) for e in entries if e and not e[0].startswith(("//", "{"))}
+        assert names["limited"] == "cellLimited Gauss linear 1;" and names["default"] == "Gauss linear;"
+        assert not {"grad(U)", "grad(Urel)"} & set(names), names
+    assert text["turn"].replace("Urel", "U") == text["twin"]
