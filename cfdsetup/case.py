@@ -63,6 +63,11 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
     rhf = g.ride_height_front_m if g.ride_height_declared[0] else dfr
     rhr = g.ride_height_rear_m if g.ride_height_declared[1] else drr
     roles = {n: r for n, (r, _) in design.items()}
+    # a straight case posed as its turn takes the turn's roll, steer and sideslip, and so its warnings (a saturated
+    # turn's pose is a saturated pose); a level twin only borrows the turn's gap levels, silently. straight_pose is
+    # ignored for a turn
+    pose_as_turn = cfg.straight and cfg.straight_pose == "turn"
+
     def pose_of(steady: SteadyState | None, straight: bool) -> Pose:
         return compute_pose(veh, steady, roles, ride_height_front_m=rhf, ride_height_rear_m=rhr,
                             design_ride_height_front_m=dfr, design_ride_height_rear_m=drr,
@@ -70,15 +75,12 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
                             extra_yaw_rad=extra_yaw_rad, extra_roll_rad=extra_roll_rad, extra_steer_rad=extra_steer_rad,
                             wheels=cadg.wheels if cadg is not None else None, wheel_width_m=WHEEL_WIDTH_DEFAULT_M,
                             twin_direction_sign=1 if op.direction == "left" else -1,
-                            pose_as_turn=straight and cfg.straight_pose == "turn")
+                            pose_as_turn=straight and pose_as_turn)
 
-    # a straight case posed as its turn takes the turn's roll, steer and sideslip, and so its warnings (a saturated
-    # turn's pose is a saturated pose); a level twin only borrows the turn's gap levels, silently. straight_pose is
-    # ignored for a turn
-    pose_as_turn = cfg.straight and cfg.straight_pose == "turn"
     turn_state = (op.solve(veh, log_warnings=pose_as_turn) if cfg.straight and (design or pose_as_turn) else None)
     posed_by = turn_state if pose_as_turn else None
-    pose = pose_of(posed_by if posed_by is not None else st, cfg.straight)
+    posed_in = st if st is not None else posed_by  # the state the car is posed in (None: a level straight case)
+    pose = pose_of(posed_in, cfg.straight)
     part_levels = {n: (lo, hi) for n, lo, hi in cfg.mesh.part_levels}
     unknown = sorted(set(part_levels) - set(design))
     if unknown:
@@ -89,7 +91,6 @@ def prepare_case(cfg: CaseConfig, *, extra_yaw_rad: float = 0.0, extra_roll_rad:
         pm = m.copy()
         pm.apply_transform(pose.matrices[name])
         if role in SPRUNG_ROLES and float(pm.bounds[0, 2]) <= 0.0:
-            posed_in = st if st is not None else posed_by
             roll_deg = math.degrees((float(posed_in["roll_rad"]) if posed_in is not None else 0.0) + extra_roll_rad)
             raise GroundIntersectionError(f"geometry part {name} intersects the ground by {-1000 * float(pm.bounds[0, 2]):.1f} mm "
                                           f"at ride heights {1000 * rhf:.1f}/{1000 * rhr:.1f} mm "
