@@ -199,3 +199,21 @@ def test_architecture_doc_names_every_module() -> None:
     missing = [m for m in MODULES if m.rpartition(".")[2] not in words]
     assert not missing, f"docs/architecture.md does not name: {missing}"
 
+
+
+def test_bundled_data_found_past_an_empty_leftover_folder(tmp_path, monkeypatch) -> None:
+    # `pip install .` then `pip install -e ".[test]"` in one venv left an empty csm_templates/ in site-packages;
+    # Python imports it as a namespace package ahead of the editable finder, and csm took it for the templates
+    # (every case write failed: "blockMeshDict.j2 not found"; 61 failed + 48 errors in the fast suite, session 19)
+    import importlib
+    import sys
+
+    from vehdyn.resources import cases_dir, templates_dir
+
+    for name in ("csm_templates", "csm_cases"):
+        (tmp_path / name / "__pycache__").mkdir(parents=True)
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.invalidate_caches()
+    assert (templates_dir() / "openfoam" / "blockMeshDict.j2").is_file(), templates_dir()
+    assert (cases_dir() / "skidpad.yaml").is_file(), cases_dir()
