@@ -246,7 +246,7 @@ def radiator_boxes(veh: Vehicle, ride_height_front_m: float = 0.035,
         lo = np.array([-0.66, 0.34 if s > 0 else -0.51, 0.08])
         hi = np.array([-0.56, 0.51 if s > 0 else -0.34, 0.33])
         # shear like the body: z += floor line at the box's x (the box is short: its mid-x)
-        dz = _floor_z(0.5 * (lo[0] + hi[0]), veh.wheelbase_m, ride_height_front_m, ride_height_rear_m)
+        dz = floor_z(0.5 * (lo[0] + hi[0]), veh.wheelbase_m, ride_height_front_m, ride_height_rear_m)
         boxes[side] = (tuple(float(v) for v in lo + [0, 0, dz]), tuple(float(v) for v in hi + [0, 0, dz]))
     return boxes
 
@@ -272,7 +272,7 @@ def demo_radiator_cores(veh: Vehicle, ride_height_front_m: float = 0.035,
     return out
 
 
-def _floor_z(x: float | np.ndarray, wheelbase_m: float, hf: float, hr: float) -> float | np.ndarray:
+def floor_z(x: float | np.ndarray, wheelbase_m: float, hf: float, hr: float) -> float | np.ndarray:
     """Ride-height line: hf at the front axle plane (x = 0), hr at the rear one (x = -wheelbase)."""
     return hf + (hr - hf) * (-x / wheelbase_m)
 
@@ -315,7 +315,7 @@ def build_demo_car(veh: Vehicle, ride_height_front_m: float = 0.035, ride_height
     parts: dict[str, tuple[str, trimesh.Trimesh]] = {}
     for name, (role, v0, f) in _sprung_meshes(L).items():
         v = v0.copy()
-        v[:, 2] += _floor_z(v[:, 0], L, ride_height_front_m, ride_height_rear_m)  # shear onto the ride-height line
+        v[:, 2] += floor_z(v[:, 0], L, ride_height_front_m, ride_height_rear_m)  # shear onto the ride-height line
         parts[name] = (role, trimesh.Trimesh(vertices=v, faces=f.copy(), process=False))
     rw = veh.loaded_radius_m
     wv, wf = _wheel_mesh(rw + sink_m)
@@ -336,7 +336,7 @@ def build_demo_slot_zones(veh: Vehicle, ride_height_front_m: float = 0.035,
     out: dict[str, tuple[str, trimesh.Trimesh]] = {}
     for name, (part, v0, f) in _slot_meshes().items():
         v = v0.copy()
-        v[:, 2] += _floor_z(v[:, 0], veh.wheelbase_m, ride_height_front_m, ride_height_rear_m)
+        v[:, 2] += floor_z(v[:, 0], veh.wheelbase_m, ride_height_front_m, ride_height_rear_m)
         out[name] = (part, trimesh.Trimesh(vertices=v, faces=f.copy(), process=False))
     return out
 
