@@ -86,6 +86,8 @@ def _run_status(case: Path) -> str:
 
 def _row(r: Mapping[str, str], sm: Mapping[str, Any], status: str) -> dict[str, Any]:
     straight = r["kind"] == "straight"
+    # a straight reference posed as its turn (sweep straight_reference: turn) has the turn's sideslip, roll, steer
+    level = straight and r.get("straight_pose") != "turn"
     yaw_x = math.radians(_f(r["extra_yaw_deg"]) if r["extra_yaw_deg"] else 0.0)
     roll_x = math.radians(_f(r["extra_roll_deg"]) if r["extra_roll_deg"] else 0.0)
     steer_x = math.radians(_f(r["extra_steer_deg"]) if r["extra_steer_deg"] else 0.0)
@@ -99,10 +101,10 @@ def _row(r: Mapping[str, str], sm: Mapping[str, Any], status: str) -> dict[str, 
         "lateral_accel_g": 0.0 if straight else _f(r["op_lateral_accel_g"]),
         "yaw_rate_rad_s": 0.0 if straight else _f(r["op_yaw_rate_rad_s"]),
         "ride_height_front_m": _f(r["ride_height_front_m"]), "ride_height_rear_m": _f(r["ride_height_rear_m"]),
-        "sideslip_rad": (0.0 if straight else _f(r["op_sideslip_rad"])) + yaw_x,
-        "roll_rad": (0.0 if straight else _f(r["op_roll_rad"])) + roll_x,
-        "steer_inner_rad": (0.0 if straight else _f(r["op_steer_inner_rad"])) + steer_x,
-        "steer_outer_rad": (0.0 if straight else _f(r["op_steer_outer_rad"])) + steer_x,
+        "sideslip_rad": (0.0 if level else _f(r["op_sideslip_rad"])) + yaw_x,
+        "roll_rad": (0.0 if level else _f(r["op_roll_rad"])) + roll_x,
+        "steer_inner_rad": (0.0 if level else _f(r["op_steer_inner_rad"])) + steer_x,
+        "steer_outer_rad": (0.0 if level else _f(r["op_steer_outer_rad"])) + steer_x,
         "extra_yaw_rad": yaw_x, "extra_roll_rad": roll_x, "extra_steer_rad": steer_x,
         "straight_case": r.get("straight_case") or None, "case_dir": r["case_dir"],
     }

@@ -131,6 +131,27 @@ def test_cli_collect(swept, capsys) -> None:
     assert "7 case(s)" in out and "1 not converged" in out and "1 without results" in out
 
 
+def test_references_posed_as_their_turns_carry_the_turns_pose(tmp_path: Path) -> None:
+    # straight_reference: turn: each corner's change is read against its own posed reference, and that
+    # reference's row carries the turn's roll, sideslip and steer (a level reference's are zero) on a straight
+    # line (curvature, yaw rate and lateral acceleration zero)
+    s = SweepSpec.from_mapping({"name": "posed", "base": str(CASES / "skidpad.yaml"), "overrides": OVER,
+                                "points": {"grid": {"speed_m_s": [10.0, 11.0]}}, "straight_reference": "turn"}, CASES)
+    out = tmp_path / "sw"
+    rep = build_sweep(s, out)
+    assert rep.built == ("c_v10", "c_v11", "t_v10", "t_v11")
+    for n in rep.built:
+        write_forces(out / "cases" / n, "straight" if n.startswith("t_") else "corner")
+    r = collect(out, plots=False).aeromap.set_index("name")
+    for v in ("v10", "v11"):
+        c, t = r.loc[f"c_{v}"], r.loc[f"t_{v}"]
+        assert c["straight_case"] == f"t_{v}" and t["kind"] == "straight"
+        for k in ("roll_rad", "sideslip_rad", "steer_inner_rad", "steer_outer_rad"):
+            assert t[k] == c[k] and abs(c[k]) > 1e-3, k  # the turn's, not zero
+        assert t["curvature_1_m"] == 0.0 and t["yaw_rate_rad_s"] == 0.0 and t["lateral_accel_g"] == 0.0
+        assert c["delta_cla_pct"] == pytest.approx(100 * (CLA["corner"] / CLA["straight"] - 1), rel=1e-8)
+
+
 def test_aeromap_has_per_radiator_columns(tmp_path: Path) -> None:
     # a sweep of the cooling case: each radiator's flow in its own columns (the same numbers csm results gives)
     from cfdsetup.cooling import radiator_results

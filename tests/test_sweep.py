@@ -122,6 +122,8 @@ def test_table_points(tmp_path) -> None:
     ({"grid": {"speed_m_s": [10]}}, {"overrides": {"operating_point": {}}}, "overrides.operating_point"),
     ({"grid": {"speed_m_s": [10]}}, {"slurm": {"partition": "debug; rm -rf /"}}, "slurm.partition"),
     ({"lhs": {"samples": 5, "seed": -1, "ranges": {"speed_m_s": [4, 8]}}}, {}, "seed"),
+    ({"grid": {"speed_m_s": [10]}}, {"straight_reference": "posed"},
+     r"straight_reference = 'posed': must be true \(or level.*\), turn .* or false"),
 ])
 def test_spec_errors_name_the_key(points, top, match) -> None:
     with pytest.raises(ConfigError, match=match):
@@ -162,6 +164,45 @@ def test_build_is_deterministic_and_rerun_changes_nothing(tmp_path) -> None:
     again = build_sweep(s, tmp_path / "a")
     assert again.built == () and len(again.unchanged) == 4
     assert snapshot(tmp_path / "a") == before  # no file written, replaced or touched
+
+
+def test_references_posed_as_their_turns(tmp_path) -> None:
+    # straight_reference: turn gives every built corner its own straight case in that corner's pose (roll, steer,
+    # sideslip, ride heights, offsets) at its speed, so the change against it is the curved flow's alone
+    s = spec({"grid": {"speed_m_s": [10.0, 11.0], "extra_yaw_deg": [0.0, 1.0]}}, straight_reference="turn")
+    assert (s.straight_reference, s.straight_pose) == (True, "turn")
+    rep = build_sweep(s, tmp_path / "t")
+    corners = ("c_v10_yaw0", "c_v10_yaw1", "c_v11_yaw0", "c_v11_yaw1")
+    assert rep.built == (*corners, *("t" + c[1:] for c in corners)) and not rep.skipped
+    r = {x["name"]: x for x in rows(tmp_path / "t")}
+    level = build_sweep(spec({"grid": {"speed_m_s": [11.0]}}, straight_reference=True), tmp_path / "l")
+    assert level.built == ("c_v11", "s_v11_hf35_hr35")
+    lv = {x["name"]: x for x in rows(tmp_path / "l")}
+    assert lv["s_v11_hf35_hr35"]["straight_pose"] == "level" and lv["s_v11_hf35_hr35"]["op_roll_rad"] == ""
+
+    def body_z_row(name: str, out: str = "t") -> list[float]:
+        # the lab z components of the body's design axes: a lab yaw leaves them alone, roll and pitch do not
+        m = json.loads((tmp_path / out / "cases" / name / "manifest.json").read_text())
+        return m["parts"]["body"]["matrix"][2][:3]
+
+    for c in corners:
+        t = "t" + c[1:]
+        assert r[c]["straight_case"] == t and r[t]["kind"] == "straight" and r[t]["straight_pose"] == "turn"
+        assert r[c]["straight_pose"] == ""
+        # the turn it is posed as, recorded: radius, direction, offsets; its state is the corner's to the digit
+        # (the same vehdyn solve)
+        for k in ("radius_m", "direction", "extra_yaw_deg", "op_speed_m_s", "op_roll_rad", "op_sideslip_rad",
+                  "op_steer_inner_rad", "op_steer_outer_rad"):
+            assert r[t][k] == r[c][k], k
+        man = json.loads((tmp_path / "t" / "cases" / t / "manifest.json").read_text())
+        assert man["straight"] is True and man["straight_pose"] == "turn" and man["omega_z_rad_s"] == 0.0
+        assert body_z_row(t) == pytest.approx(body_z_row(c), abs=1e-12)
+    # the level reference of the same corner is not rolled: its body's z row differs by the roll (~1 deg)
+    assert body_z_row("c_v11", "l") == pytest.approx(body_z_row("c_v11_yaw0"), abs=1e-12)
+    dz = np.subtract(body_z_row("s_v11_hf35_hr35", "l"), body_z_row("c_v11_yaw0"))
+    assert np.abs(dz).max() > 0.01
+    again = build_sweep(s, tmp_path / "t")
+    assert again.built == () and len(again.unchanged) == 8
 
 
 def test_skipped_points_with_reasons(tmp_path) -> None:

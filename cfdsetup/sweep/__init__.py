@@ -22,7 +22,8 @@ point's case mapping, the referenced vehicle/tyre/part files and the csm version
 ``csm_point.json``); a case appears under ``cases/`` only complete (written in ``.staging/`` and
 renamed into place), so a build killed mid-way leaves no half case and completes when re-run.
 
-Modules: :mod:`~cfdsetup.sweep.spec` (spec, points, names, fingerprints), :mod:`~cfdsetup.sweep.build`
+Modules: :mod:`~cfdsetup.sweep.points` (variables, names, grid/table/LHS rows), :mod:`~cfdsetup.sweep.spec`
+(spec, points, straight references, fingerprints), :mod:`~cfdsetup.sweep.build`
 (presolve, case writing, ``sweep.csv``), :mod:`~cfdsetup.sweep.store` (shared geometry),
 :mod:`~cfdsetup.sweep.converged` (``--at-converged``) and :mod:`~cfdsetup.sweep.run` (``csm run``).
 """
@@ -40,8 +41,9 @@ from .build import (
 )
 from .converged import CONVERGED_COLUMNS, CONVERGED_CSV, at_converged, write_converged_csv
 from .fingerprint import writer_fingerprint
+from .points import VARIABLES, case_name, quantize, token
 from .run import RUN_CSV, built_cases, case_done, run_sweep
-from .spec import VARIABLES, SweepPoint, SweepSpec, case_name, load_sweep, quantize, token
+from .spec import SweepPoint, SweepSpec, load_sweep
 from .store import STORE_DIR, link_into_store
 
 __all__ = [

@@ -57,7 +57,7 @@ ReasonCode = Literal["lateral_g_cap", "tyre_saturation", "ground_intersection", 
 
 #: sweep.csv columns (fixed, in this order)
 CSV_COLUMNS = (
-    "name", "kind", "status", "reason_code", "reason", "case_dir", "straight_case",
+    "name", "kind", "straight_pose", "status", "reason_code", "reason", "case_dir", "straight_case",
     "radius_m", "speed_m_s", "lateral_accel_g", "ride_height_front_m", "ride_height_rear_m",
     "extra_yaw_deg", "extra_roll_deg", "extra_steer_deg", "direction", "load_model",
     "op_speed_m_s", "op_radius_m", "op_lateral_accel_g", "op_yaw_rate_rad_s", "op_sideslip_rad", "op_roll_rad",
@@ -108,14 +108,16 @@ class _Task:
 
 
 def _input_row(pt: SweepPoint, direction: str, load_model: str) -> dict[str, Any]:
+    level = pt.straight and not pt.posed  # a posed reference records the turn it is posed as
     return {"name": pt.name, "kind": "straight" if pt.straight else "corner",
-            "radius_m": None if pt.straight else pt.radius_m, "speed_m_s": pt.speed_m_s,
+            "straight_pose": ("turn" if pt.posed else "level") if pt.straight else None,
+            "radius_m": None if level else pt.radius_m, "speed_m_s": pt.speed_m_s,
             "lateral_accel_g": pt.lateral_accel_g, "ride_height_front_m": pt.ride_height_front_m,
             "ride_height_rear_m": pt.ride_height_rear_m,
             "extra_yaw_deg": quantize("extra_yaw_deg", math.degrees(pt.extra_yaw_rad)),
             "extra_roll_deg": quantize("extra_roll_deg", math.degrees(pt.extra_roll_rad)),
             "extra_steer_deg": quantize("extra_steer_deg", math.degrees(pt.extra_steer_rad)),
-            "direction": None if pt.straight else direction, "load_model": None if pt.straight else load_model}
+            "direction": None if level else direction, "load_model": None if level else load_model}
 
 
 def _op_row(d: Mapping[str, Any], i: int | None = None) -> dict[str, Any]:
@@ -197,6 +199,8 @@ def _build_case(t: _Task) -> dict[str, Any]:
         if sd["saturated_front"] or sd["saturated_rear"]:
             return _skip(row, "tyre_saturation", "; ".join(ctx.steady.warnings))
     else:
+        if ctx.posed_state is not None:  # posed as its turn: the turn's state is the pose's
+            row.update(_op_row(ctx.posed_state.data, 0))
         row["op_speed_m_s"] = ctx.speed_m_s
     staging = out / STAGING_DIR / t.name
     if staging.exists():  # .staging is the sweep's own scratch folder: only csm writes there
@@ -393,13 +397,17 @@ def build_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, force: b
             phase(corner, presolve=True)
             straight: list[SweepPoint] = []
             if spec.straight_reference:
-                seen: dict[tuple[float, float, float], SweepPoint] = {}
+                seen: dict[tuple[float, float, float] | str, SweepPoint] = {}
                 for p in corner:
                     r = rows[p.name]
                     if r.get("status") != "built":
                         continue
-                    sp = spec.straight_point(float(r["op_speed_m_s"]), p.ride_height_front_m, p.ride_height_rear_m)
-                    key = (sp.speed_m_s or 0.0, sp.ride_height_front_m, sp.ride_height_rear_m)
+                    if spec.straight_pose == "turn":  # one reference per corner, posed as it
+                        sp = spec.posed_straight_point(p, float(r["op_speed_m_s"]))
+                        key: tuple[float, float, float] | str = sp.name
+                    else:
+                        sp = spec.straight_point(float(r["op_speed_m_s"]), p.ride_height_front_m, p.ride_height_rear_m)
+                        key = (sp.speed_m_s or 0.0, sp.ride_height_front_m, sp.ride_height_rear_m)
                     seen.setdefault(key, sp)
                     r["straight_case"] = seen[key].name
                 straight = list(seen.values())

@@ -17,7 +17,8 @@ from vehdyn.fsutil import csv_text, write_if_changed
 from vehdyn.steady import solve_batch
 
 from ..config import CaseConfig
-from .spec import VARIABLES, SweepPoint, SweepSpec, case_name, quantize
+from .points import VARIABLES, case_name, quantize
+from .spec import SweepPoint, SweepSpec
 
 log = logging.getLogger(__name__)
 

@@ -9,10 +9,7 @@ writer's source and the csm version), so a rebuild touches only points whose inp
 from __future__ import annotations
 
 import copy
-import csv
 import hashlib
-import io
-import itertools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -20,78 +17,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
-
 from vehdyn import __version__ as csm_version
 from vehdyn.config import as_float, check_keys, get_bool, load_yaml, resolve_path
 from vehdyn.constants import GRAVITY_M_S2
-from vehdyn.errors import ConfigError, CsmError, DataError
+from vehdyn.errors import ConfigError, CsmError
 from vehdyn.fsutil import sha256_file
 from vehdyn.steady import Direction, LoadModel
 
 from ..config import CaseConfig, check_name
 from ..slurm import SlurmSpec
 from .fingerprint import writer_fingerprint
+from .points import VARIABLES, case_name, grid_rows, lhs_rows, quantize, table_rows
 
 SWEEP_KEYS = ("name", "description", "base", "overrides", "points", "straight_reference", "previews", "slurm")
-NAME_MAX = 64
-
-
-@dataclass(frozen=True, slots=True)
-class _Var:
-    lo: float
-    hi: float
-    unit: str
-    token: str  #: prefix in case names
-    scale: float  #: name units per SI-or-edge unit (ride heights appear in mm in names)
-
-
-#: the variables a sweep can set, in the order used for names and grids (units in the names)
-VARIABLES: dict[str, _Var] = {
-    "radius_m": _Var(0.5, 1e6, "m", "r", 1.0),
-    "speed_m_s": _Var(0.1, 150.0, "m/s", "v", 1.0),
-    "lateral_accel_g": _Var(0.001, 6.0, "G", "ay", 1.0),
-    "ride_height_front_m": _Var(0.0, 0.3, "m", "hf", 1000.0),
-    "ride_height_rear_m": _Var(0.0, 0.3, "m", "hr", 1000.0),
-    "extra_yaw_deg": _Var(-45.0, 45.0, "deg", "yaw", 1.0),
-    "extra_roll_deg": _Var(-15.0, 15.0, "deg", "roll", 1.0),
-    "extra_steer_deg": _Var(-30.0, 30.0, "deg", "steer", 1.0),
-    # fan speed / rated speed of every role: fan part (0 = off), e.g. cooling flow with and without the fan
-    "fan_speed_fraction": _Var(0.0, 1.5, "-", "fan", 1.0),
-}
-NAME_DECIMALS = 4  #: every point value is rounded to 4 decimals in its name's unit, so the name is the value
-#: the turn direction, a categorical sweep variable (grid and table; its name token is the word)
-DIRECTIONS = ("left", "right")
-
-
-def quantize(var: str, value: float) -> float:
-    """Round *value* to the resolution of its case-name token (4 decimals in the name's unit)."""
-    s = VARIABLES[var].scale
-    return float(f"{round(value * s, NAME_DECIMALS) / s:.12g}")
-
-
-def token(var: str, value: float) -> str:
-    """Name token of one value: ``v11p5``, ``hf35`` (mm), ``yawm1p25`` (m = minus)."""
-    v = VARIABLES[var]
-    t = f"{round(value * v.scale, NAME_DECIMALS):.{NAME_DECIMALS}f}".rstrip("0").rstrip(".")
-    if t in ("-0", ""):
-        t = "0"
-    return v.token + t.replace("-", "m").replace(".", "p")
-
-
-def case_name(prefix: str, values: Mapping[str, Any]) -> str:
-    """Deterministic case name from the values (variables in :data:`VARIABLES` order, then ``direction``).
-
-    Names longer than 64 characters (a Java identifier and patch name downstream) keep their first
-    55 characters and gain 8 hex digits of the full name's sha256.
-    """
-    parts = [prefix] + [token(k, values[k]) for k in VARIABLES if k in values]
-    if values.get("direction") is not None:
-        parts.append(str(values["direction"]))
-    name = "_".join(parts)
-    if len(name) > NAME_MAX:
-        name = name[:55].rstrip("_") + "_" + hashlib.sha256(name.encode()).hexdigest()[:8]
-    return name
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -104,6 +42,8 @@ class SweepPoint:
 
     name: str
     straight: bool = False
+    #: a straight reference posed as its turn (straight_reference: turn): radius, direction and offsets are the turn's
+    posed: bool = False
     radius_m: float
     speed_m_s: float | None = None
     lateral_accel_g: float | None = None
@@ -149,6 +89,8 @@ class SweepPoint:
             geo["parts"] = parts
         raw["geometry"] = geo
         raw["straight"] = self.straight
+        if self.straight and self.posed:
+            raw["straight_pose"] = "turn"
         return raw
 
 
@@ -166,6 +108,8 @@ class SweepSpec:
     varied: tuple[str, ...]  #: sweep variables, in VARIABLES order
     mode: Literal["grid", "table", "lhs"]
     straight_reference: bool = True
+    #: the references' pose: level (one per speed and ride heights, shared) or turn (one per corner point)
+    straight_pose: Literal["level", "turn"] = "level"
     previews: bool = False
     solvers: tuple[str, ...] = ("openfoam",)
     n_procs: int = 1
@@ -228,16 +172,17 @@ class SweepSpec:
                               "(Latin hypercube)")
         mode: Literal["grid", "table", "lhs"] = "grid" if "grid" in pts_raw else ("table" if "table" in pts_raw else "lhs")
         if mode == "grid":
-            rows = _grid(pts_raw["grid"])
+            rows = grid_rows(pts_raw["grid"])
         elif mode == "table":
-            rows = _table(pts_raw["table"], spec_dir)
+            rows = table_rows(pts_raw["table"], spec_dir)
         else:
-            rows = _lhs(pts_raw["lhs"])
+            rows = lhs_rows(pts_raw["lhs"])
         varied = tuple(k for k in (*VARIABLES, "direction") if any(k in r for r in rows))
         points = _resolve_points(rows, defaults, op.speed_m_s, op.lateral_accel_g, varied)
+        ref, ref_pose = _straight_reference(data.get("straight_reference", True))
         return cls(name=name, source=source, base_raw=base_raw, base_dir=base_dir, direction=op.direction,
                    load_model=op.load_model, points=points, varied=varied, mode=mode,
-                   straight_reference=get_bool(data, "straight_reference", "", True),
+                   straight_reference=ref, straight_pose=ref_pose,
                    previews=get_bool(data, "previews", "", False), solvers=cfg.solvers, n_procs=cfg.openfoam.n_procs,
                    input_files=_input_files(base_raw, base_dir),
                    slurm=SlurmSpec.from_mapping(data.get("slurm") or {}, default_ntasks=cfg.openfoam.n_procs))
@@ -251,6 +196,16 @@ class SweepSpec:
         return SweepPoint(name=case_name("s", vals), straight=True, radius_m=radius, speed_m_s=vals["speed_m_s"],
                           ride_height_front_m=vals["ride_height_front_m"], ride_height_rear_m=vals["ride_height_rear_m"],
                           given=tuple(vals))
+
+    def posed_straight_point(self, corner: SweepPoint, speed_m_s: float) -> SweepPoint:
+        """The straight-line reference posed as *corner*'s turn (its roll, steer, sideslip and offsets, its ride
+        heights and speed; ``straight_pose: turn``): the change against it is the curved flow's alone. Named after
+        the corner (``c_...`` -> ``t_...``, the same length)."""
+        return SweepPoint(name="t" + corner.name[1:], straight=True, posed=True, radius_m=corner.radius_m,
+                          speed_m_s=quantize("speed_m_s", speed_m_s), ride_height_front_m=corner.ride_height_front_m,
+                          ride_height_rear_m=corner.ride_height_rear_m, extra_yaw_rad=corner.extra_yaw_rad,
+                          extra_roll_rad=corner.extra_roll_rad, extra_steer_rad=corner.extra_steer_rad,
+                          direction=corner.direction, fan_speed_fraction=corner.fan_speed_fraction, given=corner.given)
 
     def point_direction(self, pt: SweepPoint) -> Direction:
         """The turn direction of a point (its own, else the base case's)."""
@@ -269,6 +224,19 @@ class SweepSpec:
 
 
 
+def _straight_reference(v: Any) -> tuple[bool, Literal["level", "turn"]]:
+    """``straight_reference``: true / level (a level reference per speed and ride heights), turn (one per corner
+    point, posed as it), false (none)."""
+    if v is None or v is True or v == "level":
+        return True, "level"
+    if v == "turn":
+        return True, "turn"
+    if v is False:
+        return False, "level"
+    raise ConfigError(f"straight_reference = {v!r}: must be true (or level: level references shared by speed and ride "
+                      "heights), turn (a reference per corner point, posed as its turn) or false (none)")
+
+
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep spec YAML (errors name the key)."""
     return SweepSpec.from_yaml(path)
@@ -282,143 +250,6 @@ def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, A
         else:
             out[k] = copy.deepcopy(v)
     return out
-
-
-def _check_var(k: Any, where: str) -> str:
-    if k not in VARIABLES and k != "direction":
-        raise ConfigError(f"{where}: unknown variable {k!r}; allowed: {', '.join(VARIABLES)}, direction")
-    return str(k)
-
-
-def _directions(spec: Any, where: str) -> list[str]:
-    vals = spec if isinstance(spec, list) else [spec]
-    if not vals or len(set(map(str, vals))) != len(vals) or any(x not in DIRECTIONS for x in vals):
-        raise ConfigError(f"{where} = {spec!r}: must be one of {', '.join(DIRECTIONS)} (each once)")
-    return [str(x) for x in vals]
-
-
-def _value(var: str, x: Any, where: str) -> float:
-    v = VARIABLES[var]
-    return quantize(var, as_float(x, where, lo=v.lo, hi=v.hi, unit=v.unit))
-
-
-def _values(var: str, spec: Any, where: str) -> list[float]:
-    """A list of numbers, or {start, stop, num} (linspace) or {start, stop, step} (inclusive)."""
-    if isinstance(spec, list):
-        if not spec:
-            raise ConfigError(f"{where}: empty list")
-        vals = [_value(var, x, f"{where}[{i}]") for i, x in enumerate(spec)]
-    elif isinstance(spec, Mapping):
-        check_keys(spec, where, required=("start", "stop"), optional=("num", "step"))
-        a = as_float(spec["start"], f"{where}.start")
-        b = as_float(spec["stop"], f"{where}.stop")
-        if ("num" in spec) == ("step" in spec):
-            raise ConfigError(f"{where}: give exactly one of num (number of values) or step")
-        if "num" in spec:
-            n = spec["num"]
-            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 10000:
-                raise ConfigError(f"{where}.num = {n!r}: must be an integer in [1, 10000]")
-            raw = list(np.linspace(a, b, n)) if n > 1 else [a]
-        else:
-            st = as_float(spec["step"], f"{where}.step", lo=0.0, lo_open=True)
-            if b < a:
-                raise ConfigError(f"{where}: stop {b:g} < start {a:g} with a positive step")
-            n = int(math.floor((b - a) / st + 1e-9)) + 1
-            if n > 10000:
-                raise ConfigError(f"{where}: {n} values; at most 10000")
-            raw = [a + i * st for i in range(n)]
-        vals = [_value(var, float(x), where) for x in raw]
-    else:
-        vals = [_value(var, spec, where)]
-    if len(set(vals)) != len(vals):
-        raise ConfigError(f"{where}: repeated values after rounding to the name resolution ({sorted(vals)})")
-    return vals
-
-
-def _grid(g: Any) -> list[dict[str, Any]]:
-    if not isinstance(g, Mapping) or not g:
-        raise ConfigError("points.grid: must map sweep variables to values, e.g. {speed_m_s: [10, 12]}")
-    axes: dict[str, list[Any]] = {}
-    for k, v in g.items():
-        name = _check_var(k, "points.grid")
-        axes[name] = (_directions(v, "points.grid.direction") if name == "direction" else
-                      _values(name, v, f"points.grid.{k}"))
-    keys = [k for k in (*VARIABLES, "direction") if k in axes]
-    n = math.prod(len(axes[k]) for k in keys)
-    if n > 100000:
-        raise ConfigError(f"points.grid: {n} points; at most 100000")
-    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(axes[k] for k in keys))]
-
-
-def _table(t: Any, spec_dir: Path) -> list[dict[str, Any]]:
-    path = resolve_path(t, "points.table", spec_dir)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"points.table = {t!r}: cannot read ({exc})") from None
-    reader = csv.DictReader(io.StringIO(text))
-    cols = reader.fieldnames or []
-    if not cols:
-        raise DataError(f"{path}: no header row (columns must be sweep variables: {', '.join(VARIABLES)})")
-    for c in cols:
-        _check_var(c.strip(), f"{path.name} column")
-    rows: list[dict[str, Any]] = []
-    for i, r in enumerate(reader, start=2):
-        row: dict[str, Any] = {}
-        for c in cols:
-            cell = (r.get(c) or "").strip()
-            if cell == "":
-                continue
-            if c.strip() == "direction":
-                row["direction"] = _directions(cell, f"{path.name} line {i}, column direction")[0]
-                continue
-            try:
-                x = float(cell)
-            except ValueError:
-                raise DataError(f"{path.name} line {i}, column {c.strip()} = {cell!r}: not a number") from None
-            row[c.strip()] = _value(c.strip(), x, f"{path.name} line {i}, column {c.strip()}")
-        if row:
-            rows.append(row)
-    if not rows:
-        raise DataError(f"{path}: no points")
-    return rows
-
-
-def _lhs(s: Any) -> list[dict[str, float]]:
-    w = "points.lhs"
-    check_keys(s, w, required=("samples", "seed", "ranges"))
-    n, seed = s["samples"], s["seed"]
-    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100000:
-        raise ConfigError(f"{w}.samples = {n!r}: must be an integer in [1, 100000]")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"{w}.seed = {seed!r}: must be a non-negative integer (the design is reproducible)")
-    rg = s["ranges"]
-    if not isinstance(rg, Mapping) or not rg:
-        raise ConfigError(f"{w}.ranges: must map sweep variables to [low, high]")
-    keys = [k for k in VARIABLES if k in rg]
-    for k in rg:
-        if _check_var(k, f"{w}.ranges") == "direction":
-            raise ConfigError(f"{w}.ranges.direction: a turn direction is not a range; sweep it in points.grid or a "
-                              "points.table column")
-    lo, hi = [], []
-    for k in keys:
-        r = rg[k]
-        if not isinstance(r, list) or len(r) != 2:
-            raise ConfigError(f"{w}.ranges.{k} = {r!r}: must be [low, high]")
-        a, b = (_value(k, x, f"{w}.ranges.{k}") for x in r)
-        if not b > a:
-            raise ConfigError(f"{w}.ranges.{k} = {r!r}: high must exceed low")
-        lo.append(a)
-        hi.append(b)
-    from scipy.stats import qmc
-
-    gen = np.random.default_rng(seed)
-    try:
-        sampler = qmc.LatinHypercube(d=len(keys), rng=gen)
-    except TypeError:  # scipy < 1.15
-        sampler = qmc.LatinHypercube(d=len(keys), seed=gen)
-    u = qmc.scale(sampler.random(n), lo, hi)
-    return [{k: quantize(k, float(u[i, j])) for j, k in enumerate(keys)} for i in range(n)]
 
 
 def _resolve_points(rows: Sequence[Mapping[str, Any]], defaults: Mapping[str, float], base_speed: float | None,
