@@ -185,8 +185,16 @@ def test_references_posed_as_their_turns(tmp_path) -> None:
         m = json.loads((tmp_path / out / "cases" / name / "manifest.json").read_text())
         return m["parts"]["body"]["matrix"][2][:3]
 
+    def yaw_to_flow_deg(name: str) -> float:
+        # the body's heading against the case's own flow direction (path tangent): sideslip plus the extra yaw
+        m = json.loads((tmp_path / "t" / "cases" / name / "manifest.json").read_text())
+        ex, tang = np.array(m["parts"]["body"]["matrix"])[:2, 0], np.array(m["reference"]["path_tangent"])[:2]
+        return math.degrees(math.atan2(tang[0] * ex[1] - tang[1] * ex[0], tang @ ex))
+
+    assert abs(yaw_to_flow_deg("t_v11_yaw1") - yaw_to_flow_deg("t_v11_yaw0")) == pytest.approx(1.0, abs=1e-9)
     for c in corners:
         t = "t" + c[1:]
+        assert yaw_to_flow_deg(t) == pytest.approx(yaw_to_flow_deg(c), abs=1e-9)
         assert r[c]["straight_case"] == t and r[t]["kind"] == "straight" and r[t]["straight_pose"] == "turn"
         assert r[c]["straight_pose"] == ""
         # the turn it is posed as, recorded: radius, direction, offsets; its state is the corner's to the digit
