@@ -111,6 +111,19 @@ def face_vectors(points: np.ndarray, faces: list[np.ndarray]) -> tuple[np.ndarra
     return sf, cf
 
 
+def read_patch_pressure(foam: Path, patch: str) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(the latest time folder, face area vectors, face centres, owner cells, kinematic pressure) of one wall patch
+    of a finished case (ASCII polyMesh, reconstructed fields)."""
+    t = latest_time(foam)
+    if not (t / "p").is_file():
+        raise SystemExit(f"{t}: no p field (reconstructPar -latestTime first)")
+    mesh = foam / "constant" / "polyMesh"
+    start, n = read_patch(mesh / "boundary", patch)
+    sf, cf = face_vectors(read_points(mesh / "points"), read_faces(mesh / "faces")[start:start + n])
+    owner = np.array(_body((mesh / "owner").read_text()).split(), dtype=np.int64)[start:start + n]
+    return t, sf, cf, owner, read_patch_field(t / "p", patch, n, owner)
+
+
 def logged_pressure_force(foam: Path, patch: str, time: str) -> np.ndarray | None:
     """The pressure force [N] that the case's ``forces_<patch>`` function object logged at *time* (the
     check on the face-by-face sum: both use the same face values), or None when it is not logged. Read
@@ -146,15 +159,7 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     man = json.loads((a.case / "manifest.json").read_text())
     foam = a.case / "openfoam"
-    t = latest_time(foam)
-    if not (t / "p").is_file():
-        raise SystemExit(f"{t}: no p field (reconstructPar -latestTime first)")
-    mesh = foam / "constant" / "polyMesh"
-    start, n = read_patch(mesh / "boundary", a.patch)
-    faces = read_faces(mesh / "faces")[start:start + n]
-    sf, cf = face_vectors(read_points(mesh / "points"), faces)
-    owner = np.array(_body((mesh / "owner").read_text()).split(), dtype=np.int64)[start:start + n]
-    p = read_patch_field(t / "p", a.patch, n, owner)
+    t, sf, cf, _, p = read_patch_pressure(foam, a.patch)
     rho = float(man["reference"]["air_density_kg_m3"])
     q = float(man["reference"]["dynamic_pressure_pa"])  # CLA = -F_z / q [m^2], whatever the reference area
     front, ex, ey = car_axes(man)
@@ -163,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
     cla = -f[:, 2] / q
     n_hat = sf / np.linalg.norm(sf, axis=1)[:, None]
     under = (n_hat[:, 2] > 0.5) & (cf[:, 2] < a.underside_max_z)  # into the part = up: a downward-facing face
-    print(f"{a.case} patch {a.patch} at time {t.name}: {n} faces, pressure CLA {cla.sum():+.3f} m^2")
+    print(f"{a.case} patch {a.patch} at time {t.name}: {len(p)} faces, pressure CLA {cla.sum():+.3f} m^2")
     logged = logged_pressure_force(foam, a.patch, t.name)
     if logged is not None:
         print(f"  (forces_{a.patch} logged pressure CLA {-logged[2] / q:+.3f} m^2 at {t.name}: the sums must agree)")

@@ -27,10 +27,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-from body_split import _body, face_vectors, logged_pressure_force, read_faces, read_patch, read_patch_field, read_points
+from body_split import logged_pressure_force, read_patch_pressure
 
 from cfdsetup import democar
-from cfdsetup.foamio import latest_time, read_internal_vectors
+from cfdsetup.foamio import read_internal_vectors
 from cfdsetup.wingsections import WingDesign, wing_sections
 
 WINGS = {"front_wing": "FRONT_WING", "rear_wing": "REAR_WING"}
@@ -79,15 +79,11 @@ def main(argv: list[str] | None = None) -> None:
     man = json.loads((a.case / "manifest.json").read_text())
     wing: WingDesign = getattr(democar, WINGS[a.patch])
     foam = a.case / "openfoam"
-    t = latest_time(foam)
+    t, sf, cf, owner, p = read_patch_pressure(foam, a.patch)
+    n = len(p)
     u_name = "Urel" if (t / "Urel").is_file() else "U"
     if u_name == "U" and not man.get("straight", False):
         raise SystemExit(f"{t}: no Urel: an MRF turn's U is not relative to the car (SRF turns and straight cases only)")
-    mesh = foam / "constant" / "polyMesh"
-    start, n = read_patch(mesh / "boundary", a.patch)
-    sf, cf = face_vectors(read_points(mesh / "points"), read_faces(mesh / "faces")[start:start + n])
-    owner = np.array(_body((mesh / "owner").read_text()).split(), dtype=np.int64)[start:start + n]
-    p = read_patch_field(t / "p", a.patch, n, owner)
     rot = np.asarray(man["parts"][a.patch]["matrix"], dtype=float)[:3, :3]
     u = read_internal_vectors(t / u_name)[owner] @ rot  # near-wall velocity, design axes
     nh = (sf / np.linalg.norm(sf, axis=1)[:, None]) @ rot  # into the part, design axes
