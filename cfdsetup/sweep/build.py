@@ -397,19 +397,18 @@ def build_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, force: b
             phase(corner, presolve=True)
             straight: list[SweepPoint] = []
             if spec.straight_reference:
-                seen: dict[tuple[float, float, float] | str, SweepPoint] = {}
+                # keyed by name: a level reference's name is its (speed, ride heights), shared by the corners at those
+                # values; a posed one's is its corner's
+                seen: dict[str, SweepPoint] = {}
                 for p in corner:
                     r = rows[p.name]
                     if r.get("status") != "built":
                         continue
-                    if spec.straight_pose == "turn":  # one reference per corner, posed as it
-                        sp = spec.posed_straight_point(p, float(r["op_speed_m_s"]))
-                        key: tuple[float, float, float] | str = sp.name
-                    else:
-                        sp = spec.straight_point(float(r["op_speed_m_s"]), p.ride_height_front_m, p.ride_height_rear_m)
-                        key = (sp.speed_m_s or 0.0, sp.ride_height_front_m, sp.ride_height_rear_m)
-                    seen.setdefault(key, sp)
-                    r["straight_case"] = seen[key].name
+                    speed = float(r["op_speed_m_s"])
+                    sp = (spec.posed_straight_point(p, speed) if spec.straight_pose == "turn" else
+                          spec.straight_point(speed, p.ride_height_front_m, p.ride_height_rear_m))
+                    seen.setdefault(sp.name, sp)
+                    r["straight_case"] = sp.name
                 straight = list(seen.values())
                 phase(straight, presolve=False)
                 for p in corner:  # a straight reference that could not be built is no reference
