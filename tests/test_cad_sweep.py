@@ -64,3 +64,31 @@ def test_cad_car_sweep_defaults_to_the_measured_ride_height(tmp_path) -> None:
     base["geometry"]["design_ride_height_front_m"] = 0.04
     with pytest.raises(GeometryError, match=r"^base case: geometry\.design_ride_height_front_m = 0\.04 m"):
         SweepSpec.from_mapping({"name": "t", "base": base, "points": {"grid": {"speed_m_s": [10.0]}}}, tmp_path)
+
+
+def test_cad_car_references_posed_as_their_turns(tmp_path) -> None:
+    # straight_reference: turn on a team-style CAD export (its own frame, parts, wheels; tests/cad_car.py), not the
+    # demo car csm builds: every part of each posed reference tilts as its corner's does (the lab z components of a
+    # part's axes, which a lab yaw leaves alone; the four wheels included)
+    import numpy as np
+
+    from cfdsetup.sweep import SweepSpec
+
+    from .cad_car import team_case
+    from .conftest import CASES
+
+    base = team_case(tmp_path, repair=True)
+    base["vehicle"] = str(CASES / "vehicles" / "ets_table1.yaml")
+    base.update({"mesh": {"preset": "coarse"}, "solvers": ["openfoam"]})
+    s = SweepSpec.from_mapping({"name": "t", "base": base, "points": {"grid": {"speed_m_s": [10.0, 11.0]}},
+                                "straight_reference": "turn"}, tmp_path)
+    rep = build_sweep(s, tmp_path / "sw")
+    assert rep.built == ("c_v10", "c_v11", "t_v10", "t_v11")
+    for v in ("v10", "v11"):
+        mc, mt = (json.loads((tmp_path / "sw" / "cases" / f"{k}_{v}" / "manifest.json").read_text()) for k in "ct")
+        assert mt["straight"] is True and mt["straight_pose"] == "turn" and set(mt["parts"]) == set(mc["parts"])
+        for part in mc["parts"]:
+            zc, zt = (np.asarray(m["parts"][part]["matrix"])[2, :3] for m in (mc, mt))
+            assert zt == pytest.approx(zc, abs=1e-12), part
+        roll = mt["straight_pose_state"]["roll_deg"]
+        assert roll == mc["operating_point"]["roll_deg"] and abs(roll) > 0.1
