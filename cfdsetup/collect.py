@@ -50,7 +50,7 @@ AEROMAP_COLUMNS = (
     "name", "kind", "run_status", "converged", "statistically_steady", "diverged", "iterations", "tail_iterations",
     "direction", "radius_m", "curvature_1_m", "speed_m_s", "lateral_accel_g", "yaw_rate_rad_s",
     "ride_height_front_m", "ride_height_rear_m", "sideslip_rad", "roll_rad", "steer_inner_rad", "steer_outer_rad",
-    "extra_yaw_rad", "extra_roll_rad", "extra_steer_rad",
+    "extra_yaw_rad", "extra_roll_rad", "extra_steer_rad", "fan_speed_fraction",
     *COEFFICIENTS, "balance_front_pct", "cla_m2_std", "cda_m2_std", "side_area_m2_std",
     "cla_m2_unc", "cda_m2_unc", "side_area_m2_unc", "balance_front_unc", "verdict",
     "straight_case", "delta_cla_m2", "delta_cda_m2", "delta_side_area_m2", "delta_balance_front",
@@ -106,6 +106,8 @@ def _row(r: Mapping[str, str], sm: Mapping[str, Any], status: str) -> dict[str, 
         "steer_inner_rad": (0.0 if level else _f(r["op_steer_inner_rad"])) + steer_x,
         "steer_outer_rad": (0.0 if level else _f(r["op_steer_outer_rad"])) + steer_x,
         "extra_yaw_rad": yaw_x, "extra_roll_rad": roll_x, "extra_steer_rad": steer_x,
+        # swept fan speed (blank in sweep.csv, and NaN here, where the sweep leaves the base case's fans)
+        "fan_speed_fraction": _f(r.get("fan_speed_fraction")),
         "straight_case": r.get("straight_case") or None, "case_dir": r["case_dir"],
     }
     for k in COEFFICIENTS:

@@ -229,3 +229,32 @@ def test_fan_speed_is_a_sweep_variable(tmp_path: Path) -> None:
                                 "straight_reference": False}, tmp_path)
     with pytest.raises(ConfigError, match="no part with role: fan"):
         s.point_case(s.points[0])
+
+
+def test_level_references_take_each_corners_fan_speed(tmp_path: Path) -> None:
+    # a corner with the fan off is compared with the straight line with the fan off: a level reference shared by the
+    # base fan speed would put the fan's effect on the cooling flow and drag into the "curvature" delta
+    import csv
+
+    from cfdsetup.sweep import SweepSpec, build_sweep
+
+    base = _raw(tmp_path)
+    base["geometry"]["parts"].append(_fan_part(tmp_path))
+    s = SweepSpec.from_mapping({"name": "t", "base": base, "points": {"grid": {"fan_speed_fraction": [0.0, 1.0]}},
+                                "straight_reference": True}, tmp_path)
+    rep = build_sweep(s, tmp_path / "sw")
+    refs = ("s_v11_hf30_hr30_fan0", "s_v11_hf30_hr30_fan1")  # the team car's 30 mm ride heights
+    assert rep.built == ("c_fan0", "c_fan1", *refs) and not rep.skipped
+    with open(tmp_path / "sw" / "sweep.csv", newline="") as f:
+        r = {x["name"]: x for x in csv.DictReader(f)}
+    for corner, ref, frac in (("c_fan0", refs[0], 0.0), ("c_fan1", refs[1], 1.0)):
+        assert r[corner]["straight_case"] == ref
+        assert float(r[corner]["fan_speed_fraction"]) == float(r[ref]["fan_speed_fraction"]) == frac
+        for name in (corner, ref):  # the fan source written (on) or not (off) in both cases alike
+            fvo = (tmp_path / "sw" / "cases" / name / "openfoam" / "system" / "fvOptions").read_text()
+            assert ("vectorSemiImplicitSource" in fvo) == (frac > 0.0), name
+    # a sweep that leaves the fans alone keeps its reference's name (and hash) and a blank fan column
+    s = SweepSpec.from_mapping({"name": "t", "base": base, "points": {"grid": {"speed_m_s": [11.0]}},
+                                "straight_reference": True}, tmp_path)
+    assert [s.straight_point(11.0, 0.035, 0.035).name] == ["s_v11_hf35_hr35"]
+    assert s.straight_point(11.0, 0.035, 0.035) == s.straight_point(11.0, 0.035, 0.035, None)

@@ -59,7 +59,7 @@ ReasonCode = Literal["lateral_g_cap", "tyre_saturation", "ground_intersection", 
 CSV_COLUMNS = (
     "name", "kind", "straight_pose", "status", "reason_code", "reason", "case_dir", "straight_case",
     "radius_m", "speed_m_s", "lateral_accel_g", "ride_height_front_m", "ride_height_rear_m",
-    "extra_yaw_deg", "extra_roll_deg", "extra_steer_deg", "direction", "load_model",
+    "extra_yaw_deg", "extra_roll_deg", "extra_steer_deg", "fan_speed_fraction", "direction", "load_model",
     "op_speed_m_s", "op_radius_m", "op_lateral_accel_g", "op_yaw_rate_rad_s", "op_sideslip_rad", "op_roll_rad",
     "op_steer_inner_rad", "op_steer_outer_rad", "op_slip_front_rad", "op_slip_rear_rad",
     "op_saturated_front", "op_saturated_rear", "disk_bytes", "shared_bytes", "input_hash",
@@ -117,6 +117,7 @@ def _input_row(pt: SweepPoint, direction: str, load_model: str) -> dict[str, Any
             "extra_yaw_deg": quantize("extra_yaw_deg", math.degrees(pt.extra_yaw_rad)),
             "extra_roll_deg": quantize("extra_roll_deg", math.degrees(pt.extra_roll_rad)),
             "extra_steer_deg": quantize("extra_steer_deg", math.degrees(pt.extra_steer_rad)),
+            "fan_speed_fraction": pt.fan_speed_fraction,  # blank: the base case's fans
             "direction": None if level else direction, "load_model": None if level else load_model}
 
 
@@ -397,8 +398,8 @@ def build_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, force: b
             phase(corner, presolve=True)
             straight: list[SweepPoint] = []
             if spec.straight_reference:
-                # keyed by name: a level reference's name is its (speed, ride heights), shared by the corners at those
-                # values; a posed one's is its corner's
+                # keyed by name: a level reference's name is its (speed, ride heights, fan speed where swept), shared
+                # by the corners at those values; a posed one's is its corner's
                 seen: dict[str, SweepPoint] = {}
                 for p in corner:
                     r = rows[p.name]
@@ -406,7 +407,7 @@ def build_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, force: b
                         continue
                     speed = float(r["op_speed_m_s"])
                     sp = (spec.posed_straight_point(p, speed) if spec.straight_pose == "turn" else
-                          spec.straight_point(speed, p.ride_height_front_m, p.ride_height_rear_m))
+                          spec.straight_point(speed, p.ride_height_front_m, p.ride_height_rear_m, p.fan_speed_fraction))
                     seen.setdefault(sp.name, sp)
                     r["straight_case"] = sp.name
                 straight = list(seen.values())

@@ -187,15 +187,22 @@ class SweepSpec:
                    input_files=_input_files(base_raw, base_dir),
                    slurm=SlurmSpec.from_mapping(data.get("slurm") or {}, default_ntasks=cfg.openfoam.n_procs))
 
-    def straight_point(self, speed_m_s: float, ride_height_front_m: float, ride_height_rear_m: float) -> SweepPoint:
-        """The straight-line reference (same car, ride heights and speed; no offsets) of a cornering point."""
+    def straight_point(self, speed_m_s: float, ride_height_front_m: float, ride_height_rear_m: float,
+                       fan_speed_fraction: float | None = None) -> SweepPoint:
+        """The straight-line reference (same car, ride heights, speed and fan speed; no offsets) of a cornering point.
+
+        *fan_speed_fraction* is the corner's when the sweep varies it (None: the base case's, and the name and hash
+        of a reference without it): a corner with the fan off is compared with the straight line with the fan off.
+        """
         vals = {"speed_m_s": quantize("speed_m_s", speed_m_s),
                 "ride_height_front_m": quantize("ride_height_front_m", ride_height_front_m),
                 "ride_height_rear_m": quantize("ride_height_rear_m", ride_height_rear_m)}
+        if fan_speed_fraction is not None:
+            vals["fan_speed_fraction"] = quantize("fan_speed_fraction", fan_speed_fraction)
         radius = float(self.base_raw["operating_point"]["radius_m"])  # unused by a straight case; fixed for the hash
         return SweepPoint(name=case_name("s", vals), straight=True, radius_m=radius, speed_m_s=vals["speed_m_s"],
                           ride_height_front_m=vals["ride_height_front_m"], ride_height_rear_m=vals["ride_height_rear_m"],
-                          given=tuple(vals))
+                          fan_speed_fraction=vals.get("fan_speed_fraction"), given=tuple(vals))
 
     def posed_straight_point(self, corner: SweepPoint, speed_m_s: float) -> SweepPoint:
         """The straight-line reference posed as *corner*'s turn (its roll, steer, sideslip and offsets, its ride
