@@ -253,8 +253,10 @@ def test_level_references_take_each_corners_fan_speed(tmp_path: Path) -> None:
         for name in (corner, ref):  # the fan source written (on) or not (off) in both cases alike
             fvo = (tmp_path / "sw" / "cases" / name / "openfoam" / "system" / "fvOptions").read_text()
             assert ("vectorSemiImplicitSource" in fvo) == (frac > 0.0), name
-    # a sweep that leaves the fans alone keeps its reference's name (and hash) and a blank fan column
+    # a sweep that leaves the fans alone keeps its reference's name (no fan token) and a blank fan column
     s = SweepSpec.from_mapping({"name": "t", "base": base, "points": {"grid": {"speed_m_s": [11.0]}},
                                 "straight_reference": True}, tmp_path)
-    assert [s.straight_point(11.0, 0.035, 0.035).name] == ["s_v11_hf35_hr35"]
-    assert s.straight_point(11.0, 0.035, 0.035) == s.straight_point(11.0, 0.035, 0.035, None)
+    rep = build_sweep(s, tmp_path / "plain")
+    assert rep.built == ("c_v11", "s_v11_hf30_hr30") and not rep.skipped
+    with open(tmp_path / "plain" / "sweep.csv", newline="") as f:
+        assert [x["fan_speed_fraction"] for x in csv.DictReader(f)] == ["", ""]
